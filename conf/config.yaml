@@ -1,0 +1,35 @@
+# sacrl: one experiment = algo + env + loggers + the loop settings below.
+defaults:
+  - algo: sac
+  - env: reacher
+  - logger: csv
+  - _self_
+
+seed: 0
+device: cpu            # cpu | cuda | cuda:N
+threads: null          # torch threads for this run; null = every core of the machine
+
+# Budgets and the loop, all in env frames.
+total_frames: 20000
+init_random_frames: 1000   # uniform random actions before learning starts
+frames_per_batch: 50       # frames collected between rounds of updates
+utd_ratio: 1.0             # gradient updates per env frame
+batch_size: 256
+buffer_size: 1000000
+log_every: 1000            # a row of metrics.csv
+eval_every: 2500           # deterministic evaluation (also a row)
+eval_episodes: 10
+ckpt_every: 10000          # ckpt/last.pt (also written at the end and on Ctrl-C/SIGTERM)
+
+progress: auto             # progress bar: auto (only on a terminal) | true | false
+resume: null               # a run folder to continue: python -m sacrl resume=outputs/...
+
+hydra:
+  run:
+    dir: ${sacrl_run_dir:${resume},outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  output_subdir: ${sacrl_hydra_subdir:${resume}}
+  job:
+    chdir: false

@@ -1,0 +1,16 @@
+# Report 002's arm reach in pydrake (needs the extra: pip install 'sacrl[drake]').
+# Obs 20 (q, v, end effector, goal - end effector), action 7 in [-1, 1], 75 steps an episode.
+# max_val: the largest joint move of one 0.1 s step (rad); report 002 Table I uses 0.2.
+# success_tolerance: the episode terminates (success) within this distance of the goal (m).
+# squared_distance: reward -distance^2 instead of -distance (the report's block-task variant).
+# workspace_low/high: the box (m, world frame) where start and goal end-effector positions are
+# sampled; report 002 gives no numbers, this one lies in front of the arm well inside reach.
+name: drake_reach
+id: sacrl/DrakeReach-v0
+kwargs:
+  max_val: 0.2
+  success_tolerance: 0.1
+  squared_distance: false
+  workspace_low: [0.4, -0.3, 0.2]
+  workspace_high: [0.7, 0.3, 0.6]
+max_episode_steps: 75

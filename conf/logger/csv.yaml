@@ -1,0 +1,2 @@
+# metrics.csv only (always written: reports and resume read it).
+csv: {}

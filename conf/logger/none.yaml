@@ -1,0 +1,2 @@
+# No logger beyond metrics.csv, which every run writes.
+none: {}

@@ -1,0 +1,2 @@
+# TensorBoard events in <run_dir>/tb: tensorboard --logdir outputs
+tensorboard: {}

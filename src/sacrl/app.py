@@ -1,0 +1,81 @@
+"""Hydra glue: find conf/, pick the run folder (new or resumed), call ``run.train``."""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from sacrl.errors import ConfigError, MissingDependency
+
+
+def config_dir() -> str:
+    """conf/ inside the installed package (a wheel) or at the top of the repository
+    (an editable install)."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "conf", here.parents[1] / "conf"):
+        if (candidate / "config.yaml").exists():
+            return str(candidate)
+    raise FileNotFoundError(f"sacrl's conf/ not found beside {here}")
+
+
+OmegaConf.register_new_resolver(
+    "sacrl_run_dir", lambda resume, default: resume or default, replace=True
+)
+OmegaConf.register_new_resolver(
+    "sacrl_hydra_subdir", lambda resume: None if resume else ".hydra", replace=True
+)
+
+
+def resumed_config(run_dir: Path, overrides: list[str]) -> DictConfig:
+    """The saved config of ``run_dir`` with the command line's value overrides on top."""
+    saved = run_dir / "config.yaml"
+    if not saved.exists():
+        raise ConfigError(f"resume={run_dir} is invalid: no config.yaml there")
+    extra = [o for o in overrides if not o.startswith("resume=")]
+    for item in extra:
+        key = item.split("=", 1)[0]
+        if key.startswith(("+", "~")) or key in ("algo", "env", "logger", "experiment"):
+            raise ConfigError(f"{item!r}: a resumed run keeps its config groups")
+    cfg = OmegaConf.merge(OmegaConf.load(saved), OmegaConf.from_dotlist(extra))
+    cfg.resume = str(run_dir)
+    return cfg
+
+
+def _job(cfg: DictConfig) -> dict:
+    from sacrl import run
+
+    if cfg.resume:
+        run_dir = Path(cfg.resume)
+        cfg = resumed_config(run_dir, list(HydraConfig.get().overrides.task))
+    else:
+        run_dir = Path(HydraConfig.get().runtime.output_dir)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    summary = run.train(cfg, run_dir)
+    last = summary["last_eval"]
+    print(
+        f"sacrl: {summary['status']} after {summary['frames']} frames"
+        + (f", last eval return {last:.2f}" if last is not None else "")
+    )
+    print(f"sacrl: results in {run_dir.resolve()}")
+    return summary
+
+
+@hydra.main(config_path=config_dir(), config_name="config", version_base="1.3")
+def _hydra_main(cfg: DictConfig) -> None:
+    try:
+        _job(cfg)
+    except (ConfigError, MissingDependency) as err:
+        logging.getLogger("sacrl").error(str(err))
+        print(f"sacrl: error: {err}", file=sys.stderr)
+        sys.exit(2)
+
+
+def main() -> int:
+    _hydra_main()
+    return 0

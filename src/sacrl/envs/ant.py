@@ -1,0 +1,125 @@
+"""Ant-v5 with legs that can be disabled, before or during training (report 001).
+
+A disabled leg is handled as in published work (Nagabandi et al., "Learning to Adapt"): its
+two motors get gear 0, so whatever the policy sends, no torque reaches the leg's joints
+(``data.qfrc_actuator`` is 0 there; ``data.actuator_force`` is in actuator space and still
+echoes the control, which is why the tests check the joint torque). The observation keeps its
+shape and meaning, the control cost still counts the whole action, and the leg's geoms turn
+red so videos show which leg is dead.
+
+Legs are numbered 1-4 by the suffix of their joints in Ant's model (``hip_k``, ``ankle_k``);
+the actuator order of ant.xml is hip_4, ankle_4, hip_1, ankle_1, hip_2, ankle_2, hip_3,
+ankle_3. The mapping is read from the compiled model, not hard-coded. Hip positions in the
+torso frame (Ant walks +x; gymnasium's body names do not follow that): leg 1 front_left_leg
+(+x, +y), 2 front_right_leg (-x, +y), 3 back_leg (-x, -y), 4 right_back_leg (+x, -y).
+
+A training loop disables legs mid-run with ``env.unwrapped.set_disabled_legs([1])`` (gymnasium
+wrappers do not forward attributes; through TorchRL's ``GymEnv`` it is ``env._env.unwrapped``).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import utils
+from gymnasium.envs.mujoco.ant_v5 import AntEnv
+
+ENV_ID = "sacrl/AntLegs-v0"
+LEGS = (1, 2, 3, 4)
+DISABLED_RGBA = np.array([0.9, 0.1, 0.1, 1.0])
+
+
+def leg_actuators(model: mujoco.MjModel) -> dict[int, list[int]]:
+    """Actuator indices of each leg, from the name of the joint each actuator drives."""
+    legs: dict[int, list[int]] = {leg: [] for leg in LEGS}
+    for i in range(model.nu):
+        joint = model.joint(int(model.actuator_trnid[i, 0])).name  # e.g. "hip_4"
+        legs[int(joint.rsplit("_", 1)[1])].append(i)
+    return legs
+
+
+def leg_geoms(model: mujoco.MjModel) -> dict[int, list[int]]:
+    """Geom indices of each leg: every geom in the subtree that starts below the torso."""
+    legs: dict[int, list[int]] = {}
+    for leg in LEGS:
+        hip_body = int(model.jnt_bodyid[model.joint(f"hip_{leg}").id])
+        root = int(model.body_parentid[hip_body])  # e.g. "front_left_leg", a torso child
+        bodies = {root}
+        for b in range(model.nbody):  # parents precede children in a compiled model
+            if int(model.body_parentid[b]) in bodies:
+                bodies.add(b)
+        legs[leg] = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in bodies]
+    return legs
+
+
+def validate_legs(legs: Iterable[int] | None) -> tuple[int, ...]:
+    """Sorted, de-duplicated leg numbers; a clear error naming the setting otherwise."""
+    if legs is None:
+        return ()
+    if isinstance(legs, (int, str)) or not isinstance(legs, Iterable):
+        raise ValueError(f"disabled_legs must be a list of leg numbers 1-4, got {legs!r}")
+    legs = list(legs)
+    for leg in legs:
+        if isinstance(leg, (bool, np.bool_)) or not isinstance(leg, (int, np.integer)):
+            raise ValueError(f"disabled_legs: leg numbers are integers 1-4, got {leg!r}")
+        if int(leg) not in LEGS:
+            raise ValueError(f"disabled_legs: leg numbers are 1-4, got {int(leg)}")
+    return tuple(sorted({int(leg) for leg in legs}))
+
+
+class AntLegsEnv(AntEnv):
+    """Ant-v5 whose ``disabled_legs`` produce no torque; changeable at run time."""
+
+    def __init__(self, disabled_legs: Iterable[int] | None = (), **kwargs):
+        legs = validate_legs(disabled_legs)
+        super().__init__(**kwargs)
+        # AntEnv records only its own arguments; re-record so pickling keeps the legs.
+        utils.EzPickle.__init__(self, disabled_legs=legs, **kwargs)
+        self._leg_actuators = leg_actuators(self.model)
+        self._leg_geoms = leg_geoms(self.model)
+        self._gear = self.model.actuator_gear[:, 0].copy()
+        self._rgba = self.model.geom_rgba.copy()
+        self._disabled: tuple[int, ...] = ()
+        self.set_disabled_legs(legs)
+
+    @property
+    def disabled_legs(self) -> tuple[int, ...]:
+        return self._disabled
+
+    @property
+    def working_legs(self) -> int:
+        return len(LEGS) - len(self._disabled)
+
+    def set_disabled_legs(self, legs: Iterable[int] | None) -> None:
+        """Disable exactly ``legs`` (others are re-enabled); applies from the next step."""
+        legs = validate_legs(legs)
+        self.model.actuator_gear[:, 0] = self._gear
+        self.model.geom_rgba[:] = self._rgba
+        for leg in legs:
+            self.model.actuator_gear[self._leg_actuators[leg], 0] = 0.0
+            self.model.geom_rgba[self._leg_geoms[leg]] = DISABLED_RGBA
+        self._disabled = legs
+
+    def get_snapshot(self) -> dict:
+        """MuJoCo state plus the disabled legs (gears live in the model, not in MjData)."""
+        return {"mjdata": copy.copy(self.data), "disabled_legs": self._disabled}
+
+    def set_snapshot(self, state: dict) -> None:
+        mujoco.mj_copyData(self.data, self.model, state["mjdata"])
+        self.set_disabled_legs(state["disabled_legs"])
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        info["working_legs"] = self.working_legs
+        return obs, reward, terminated, truncated, info
+
+    def _get_reset_info(self) -> dict:
+        return {**super()._get_reset_info(), "working_legs": self.working_legs}
+
+
+if ENV_ID not in gym.registry:
+    gym.register(ENV_ID, entry_point=AntLegsEnv, max_episode_steps=1000)

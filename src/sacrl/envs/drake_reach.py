@@ -1,0 +1,298 @@
+"""Report 002's arm reach (issue 5): a 7-DOF iiwa-14-sized arm in pydrake, driven by relative
+joint moves.
+
+The action is a relative joint move ``dq = max_val * clip(a, -1, 1)`` for the 7 joints. One
+env step turns it into a 0.1 s plan, a linear ramp from the measured joint positions to the
+target (clipped 0.05 rad inside the joint limits) with its constant velocity as feed-forward,
+and advances the simulator by 0.1 s while an ``InverseDynamicsController`` (kp 400, critically
+damped) tracks the ramp; the torques are saturated at the actuators' effort limits. From rest
+a joint covers about 0.9 dq in the step (the loop's lag, 1 - exp(-2) in continuous time) and
+finishes the rest early in the next one.
+
+Observation (20 values, float64): joint positions (7), joint velocities (7), the end-effector
+position in the world (3) and the goal relative to the end effector, ``goal - ee`` (3). The
+relative goal is the choice because the reward is a function of it alone, so a critic need
+not learn a subtraction; the absolute goal is ``ee + (goal - ee)``, nothing is lost.
+
+Reset samples a start end-effector position in a box in front of the arm (report 002 gives no
+numbers; ours is 0.4-0.7 m ahead, +-0.3 m across, 0.2-0.6 m high, well inside the 0.95 m reach
+from the shoulder), solves inverse kinematics for it and samples a goal in the same box at
+least ``success_tolerance`` away. Reward: ``-distance`` (``-distance**2`` with
+``squared_distance``); the episode terminates within ``success_tolerance``. A simulator that
+fails to integrate is rebuilt from scratch (report 002: resetting it is not enough), the
+episode ends truncated and ``info["sim_failures"]`` counts the failures of this env.
+
+pydrake is imported only when the env is built, so registering it costs nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+ENV_ID = "sacrl/DrakeReach-v0"
+URDF_PATH = Path(__file__).parent / "assets" / "iiwa14.urdf"
+EE_FRAME = "iiwa_link_ee"
+NUM_JOINTS = 7
+PLAN_DURATION = 0.1  # s, one env step (report 002)
+TIME_STEP = 5e-3  # s, the discrete plant's step (FACTS: 5 ms worked)
+KP = 400.0  # FACTS: kp about 400 worked; kd makes it critically damped
+# rad: targets stop this far inside the joint limits (software limits, as on a real arm), so
+# the tracking overshoot of a fast move into a limit (up to 0.02 rad seen) stays inside them.
+LIMIT_MARGIN = 0.05
+IK_TOLERANCE = 1e-3  # m, half-width of the IK position box on each axis
+IK_TRIES = 5
+# An elbow-up posture with the end effector near the workspace centre, (0.62, 0, 0.42):
+# the IK posture cost pulls towards it and the first IK guess starts from it.
+NOMINAL_Q = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 1.0, 0.0])
+
+
+def _require_pydrake() -> None:
+    """Fail with the install command, not a bare ModuleNotFoundError deep in a build."""
+    try:
+        import pydrake  # noqa: F401
+    except ImportError as err:
+        raise ImportError(
+            "sacrl/DrakeReach-v0 needs pydrake, which is not installed: pip install 'sacrl[drake]'"
+        ) from err
+
+
+@dataclass
+class _Sim:
+    """One diagram and its simulator; rebuilt whole after an integration failure."""
+
+    simulator: Any
+    plant: Any
+    plant_context: Any
+    plan: Any  # TrajectorySource: the desired [q, v] of the current 0.1 s plan
+    ee_frame: Any
+
+
+def load_arm(time_step: float = TIME_STEP, reflected_inertia: float = 0.0) -> Any:
+    """The arm alone in a finalized MultibodyPlant; without a scene graph (no contact).
+
+    The discrete plant keeps Drake's default SAP solver: it enforces the joint limits as
+    constraints (TAMSI's penalty limits let a fast wrist pass them by 0.26 rad; it is only
+    about 1.2 times faster here). ``reflected_inertia`` (kg m^2 at every joint) is for the
+    controller's model only, see ``_build_sim``.
+    """
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(time_step)
+    Parser(plant).AddModels(str(URDF_PATH))
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_mutable_joint_actuator(index)
+        actuator.set_default_gear_ratio(1.0)
+        actuator.set_default_rotor_inertia(reflected_inertia)
+    plant.Finalize()
+    return plant
+
+
+def _build_sim() -> _Sim:
+    """Ramp -> inverse dynamics (its own model of the arm) -> torque saturation -> plant."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.controllers import InverseDynamicsController
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import Saturation, TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(load_arm(TIME_STEP))
+    n = plant.num_velocities()
+    # SAP applies joint damping d implicitly, so a torque meets the inertia M + h d: for the
+    # light wrist (M ~ 1e-3, h d = 2.5e-3) that is 3.5 M and it lagged the plan 3.5 times
+    # more than the other joints. The controller's model carries h d as reflected inertia,
+    # which cancels that exactly in the discrete update.
+    joints = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices()]
+    damping = max(joint.default_damping_vector()[0] for joint in joints)  # 0.5 for all
+    model = load_arm(TIME_STEP, reflected_inertia=TIME_STEP * damping)
+    kp = np.full(n, KP)
+    controller = builder.AddSystem(
+        InverseDynamicsController(model, kp, np.zeros(n), 2.0 * np.sqrt(kp), False)
+    )
+    actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices()]
+    limit = np.array([actuator.effort_limit() for actuator in actuators])
+    saturation = builder.AddSystem(Saturation(-limit, limit))
+    hold = PiecewisePolynomial.FirstOrderHold([0.0, PLAN_DURATION], np.zeros((n, 2)))
+    plan = builder.AddSystem(TrajectorySource(hold, output_derivative_order=1))
+    builder.Connect(plant.get_state_output_port(), controller.get_input_port_estimated_state())
+    builder.Connect(plan.get_output_port(), controller.get_input_port_desired_state())
+    builder.Connect(controller.get_output_port_control(), saturation.get_input_port())
+    builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port())
+    simulator = Simulator(builder.Build())
+    root = simulator.get_mutable_context()
+    return _Sim(
+        simulator=simulator,
+        plant=plant,
+        plant_context=plant.GetMyMutableContextFromRoot(root),
+        plan=plan,
+        ee_frame=plant.GetFrameByName(EE_FRAME),
+    )
+
+
+class DrakeReachEnv(gym.Env):
+    """Move the arm's end effector to a goal with relative joint moves (report 002)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        max_val: float = 0.2,
+        success_tolerance: float = 0.1,
+        squared_distance: bool = False,
+        workspace_low: Sequence[float] = (0.4, -0.3, 0.2),
+        workspace_high: Sequence[float] = (0.7, 0.3, 0.6),
+    ) -> None:
+        _require_pydrake()
+        if max_val <= 0 or success_tolerance <= 0:
+            raise ValueError(f"max_val ({max_val}), success_tolerance must be > 0")
+        self.max_val = float(max_val)
+        self.success_tolerance = float(success_tolerance)
+        self.squared_distance = bool(squared_distance)
+        self.workspace_low = np.asarray(workspace_low, dtype=np.float64)
+        self.workspace_high = np.asarray(workspace_high, dtype=np.float64)
+        if self.workspace_low.shape != (3,) or np.any(self.workspace_low >= self.workspace_high):
+            raise ValueError("workspace_low/high must be 3 values with low < high")
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2 * NUM_JOINTS + 6,), np.float64)
+        self.sim_failures = 0
+        self._sim = _build_sim()
+        self._ik_plant = load_arm(0.0)
+        self._q_low = self._sim.plant.GetPositionLowerLimits() + LIMIT_MARGIN
+        self._q_high = self._sim.plant.GetPositionUpperLimits() - LIMIT_MARGIN
+        self.start_position = np.zeros(3)
+        self.goal = np.zeros(3)
+        self._fail_next: str | None = None
+
+    # -- state access -----------------------------------------------------------------------
+    def joint_positions(self) -> np.ndarray:
+        return self._sim.plant.GetPositions(self._sim.plant_context).copy()
+
+    def ee_position(self) -> np.ndarray:
+        pose = self._sim.ee_frame.CalcPoseInWorld(self._sim.plant_context)
+        return np.array(pose.translation())
+
+    def _obs(self) -> np.ndarray:
+        plant, context = self._sim.plant, self._sim.plant_context
+        ee = self.ee_position()
+        q, v = plant.GetPositions(context), plant.GetVelocities(context)
+        return np.concatenate([q, v, ee, self.goal - ee])
+
+    def _score(self) -> tuple[float, dict[str, Any]]:
+        distance = float(np.linalg.norm(self.goal - self.ee_position()))
+        reward = -(distance**2) if self.squared_distance else -distance
+        info = {
+            "distance": distance,
+            "is_success": distance < self.success_tolerance,
+            "sim_failures": self.sim_failures,
+        }
+        return reward, info
+
+    def _place(self, q: np.ndarray, t0: float = 0.0) -> None:
+        """Put the arm at rest at ``q`` with a plan that holds it there."""
+        self._sim.simulator.get_mutable_context().SetTime(t0)
+        self._sim.plant.SetPositions(self._sim.plant_context, q)
+        self._sim.plant.SetVelocities(self._sim.plant_context, np.zeros(NUM_JOINTS))
+        self._set_plan(t0, q, q)
+        self._sim.simulator.Initialize()
+
+    def _set_plan(self, t0: float, q0: np.ndarray, q1: np.ndarray) -> None:
+        """Linear ramp q0 -> q1 over [t0, t0 + 0.1 s]; its slope is the feed-forward velocity."""
+        from pydrake.trajectories import PiecewisePolynomial
+
+        knots = np.column_stack([q0, q1])
+        self._sim.plan.UpdateTrajectory(
+            PiecewisePolynomial.FirstOrderHold([t0, t0 + PLAN_DURATION], knots)
+        )
+        # The source's output is cached by time only; setting the time (even to the same
+        # value) invalidates it, so the controller sees the new plan from t0 on.
+        self._sim.simulator.get_mutable_context().SetTime(t0)
+
+    # -- reset ------------------------------------------------------------------------------
+    def _sample_workspace(self) -> np.ndarray:
+        return self.np_random.uniform(self.workspace_low, self.workspace_high)
+
+    def solve_ik(self, target: np.ndarray) -> np.ndarray:
+        """Joint positions putting the end effector within IK_TOLERANCE of ``target``.
+
+        Position constraint plus a posture cost towards NOMINAL_Q (SNOPT); the first guess is
+        the nominal posture, the retries perturb it. Raises RuntimeError if none converges.
+        """
+        from pydrake.multibody.inverse_kinematics import InverseKinematics
+        from pydrake.solvers import Solve
+
+        plant = self._ik_plant
+        for attempt in range(IK_TRIES):
+            ik = InverseKinematics(plant)
+            ik.AddPositionConstraint(
+                plant.GetFrameByName(EE_FRAME), np.zeros(3), plant.world_frame(),
+                target - IK_TOLERANCE, target + IK_TOLERANCE,
+            )  # fmt: skip
+            q, prog = ik.q(), ik.get_mutable_prog()
+            prog.AddBoundingBoxConstraint(self._q_low, self._q_high, q)
+            prog.AddQuadraticErrorCost(np.eye(NUM_JOINTS), NOMINAL_Q, q)
+            noise = 0.0 if attempt == 0 else self.np_random.uniform(-0.5, 0.5, NUM_JOINTS)
+            prog.SetInitialGuess(q, np.clip(NOMINAL_Q + noise, self._q_low, self._q_high))
+            result = Solve(prog)
+            if result.is_success():
+                return np.clip(result.GetSolution(q), self._q_low, self._q_high)
+        raise RuntimeError(f"inverse kinematics failed {IK_TRIES} times for {target}")
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.start_position = self._sample_workspace()
+        self._place(self.solve_ik(self.start_position))
+        self.goal = self._sample_workspace()
+        while np.linalg.norm(self.goal - self.start_position) <= self.success_tolerance:
+            self.goal = self._sample_workspace()
+        return self._obs(), self._score()[1]
+
+    # -- step -------------------------------------------------------------------------------
+    def _advance(self, t: float) -> bool:
+        """Advance to ``t``; False if the integration raised or left a non-finite state."""
+        fail, self._fail_next = self._fail_next, None
+        try:
+            if fail == "raise":
+                raise RuntimeError("injected integration failure")
+            self._sim.simulator.AdvanceTo(t)
+        except RuntimeError:
+            return False
+        if fail == "nan":  # SetPositions refuses NaN; write the state vector itself
+            self._sim.plant_context.get_mutable_discrete_state_vector().SetFromVector(
+                np.full(2 * NUM_JOINTS, np.nan)
+            )
+        state = self._sim.plant.GetPositionsAndVelocities(self._sim.plant_context)
+        return bool(np.all(np.isfinite(state)))
+
+    def _inject_failure(self, kind: str = "raise") -> None:
+        """Test hook: make the next step's integration fail ("raise" or "nan")."""
+        if kind not in ("raise", "nan"):
+            raise ValueError(f"kind must be 'raise' or 'nan', got {kind!r}")
+        self._fail_next = kind
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        dq = self.max_val * np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        q0 = self.joint_positions()
+        t0 = self._sim.simulator.get_context().get_time()
+        self._set_plan(t0, q0, np.clip(q0 + dq, self._q_low, self._q_high))
+        if not self._advance(t0 + PLAN_DURATION):
+            # Rebuild, not reset (report 002), and resume from the last good configuration.
+            self.sim_failures += 1
+            self._sim = _build_sim()
+            self._place(np.clip(q0, self._q_low, self._q_high), t0)
+            reward, info = self._score()
+            return self._obs(), reward, False, True, info
+        reward, info = self._score()
+        return self._obs(), reward, bool(info["is_success"]), False, info
+
+
+if ENV_ID not in gym.registry:
+    gym.register(ENV_ID, entry_point="sacrl.envs.drake_reach:DrakeReachEnv", max_episode_steps=75)

@@ -1,0 +1,284 @@
+"""Ant on a flight of stairs with a target block at the top (report 004), built with MjSpec.
+
+Geometry (defaults as in report 004's model): ``n_steps`` solid boxes, ``rise`` high and
+``tread`` deep, ``width`` wide, rising along +y. The first riser is ``start_distance`` in front
+of the ant, which starts at the origin on a landing (top at z = 0, ``landing_length`` deep)
+because the floor is removed by default (``keep_floor=True`` keeps it and drops the landing).
+The top step is a platform ``top_length`` deep; a static, collidable cube of edge
+``target_size`` rests at its centre. The ant's torso is turned 90 degrees about z so that Ant's
+own "forward" (+x of its body) faces up the stairs. Friction uses an elliptic cone (see
+``build_spec``: with Ant's pyramidal cone the feet slip on boxes but not on the plane).
+
+Observation (27 + 3 = 30 by default): Ant-v5's proprioception (torso z, torso quaternion,
+8 joint angles, 14 velocities; no contact forces unless ``include_cfrc_ext_in_observation``)
+followed by the target centre minus the torso position, in the world frame. Ant's observation
+leaves out x and y, so without those 3 values the agent could not know where the target is or
+how high it still has to climb; the quaternion already gives the heading to turn it into a
+direction in the body frame.
+
+Reward: Ant's healthy reward, control cost and (off by default, as in the v4 Ant of report
+004) contact cost; the forward term is the decrease of the horizontal distance to the target
+per second, times ``forward_reward_weight`` (this fixes the report's +x reward on +y stairs);
+plus ``-distance_penalty`` whenever that distance grew during the step (the report's -1).
+Health uses the torso height above the surface under the torso (top of the step below it, the
+landing, or 0 elsewhere), so the top step is healthy and falling off the stairs is not.
+Episodes end when unhealthy (as Ant) and, with ``terminate_at_target``, at the target.
+
+Info per step: ``stair_step`` (highest step the torso has been over this episode, 0 = not on
+the stairs yet, ``n_steps`` = top), ``reached_target`` (torso centre within
+``reach_threshold`` of the cube) and ``distance_to_target`` (the horizontal one above).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import utils
+from gymnasium.envs.mujoco.ant_v5 import AntEnv
+from gymnasium.spaces import Box
+
+ENV_ID = "sacrl/AntStairs-v0"
+STEP_RGBA = (0.55, 0.6, 0.7, 1.0)
+TARGET_RGBA = (0.9, 0.75, 0.1, 1.0)
+
+
+@dataclass(frozen=True)
+class Stairs:
+    """The staircase's dimensions and the geometry questions the env asks of them."""
+
+    n_steps: int = 10
+    rise: float = 0.2
+    tread: float = 1.0
+    width: float = 6.0
+    start_distance: float = 1.0
+    top_length: float = 4.0
+    landing_length: float = 2.0
+    target_size: float = 1.0
+
+    def __post_init__(self) -> None:
+        if (
+            isinstance(self.n_steps, bool)
+            or not isinstance(self.n_steps, (int, np.integer))
+            or self.n_steps < 1
+        ):
+            raise ValueError(f"env.kwargs.n_steps must be an integer >= 1, got {self.n_steps!r}")
+        for name in ("rise", "tread", "width", "top_length", "landing_length", "target_size"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"env.kwargs.{name} must be > 0, got {getattr(self, name)!r}")
+        if not self.start_distance >= 0:
+            raise ValueError(f"env.kwargs.start_distance must be >= 0, got {self.start_distance}")
+        if self.target_size > min(self.top_length, self.width):
+            raise ValueError(f"env.kwargs.target_size {self.target_size} does not fit the top step")
+
+    def step_front(self, k: int) -> float:
+        """y of the riser of step k (1-based)."""
+        return self.start_distance + (k - 1) * self.tread
+
+    def step_box(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Centre and half-size of step k: a solid box from z = 0 up to k * rise."""
+        depth = self.top_length if k == self.n_steps else self.tread
+        top = k * self.rise
+        centre = np.array([0.0, self.step_front(k) + depth / 2, top / 2])
+        return centre, np.array([self.width / 2, depth / 2, top / 2])
+
+    def landing_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Centre and half-size of the landing the ant starts on (top at z = 0)."""
+        half_depth = (self.landing_length + self.start_distance) / 2
+        centre = np.array([0.0, self.start_distance - half_depth, -self.rise / 2])
+        return centre, np.array([self.width / 2, half_depth, self.rise / 2])
+
+    @property
+    def target_centre(self) -> np.ndarray:
+        """The cube rests on the middle of the top step."""
+        y = self.step_front(self.n_steps) + self.top_length / 2
+        return np.array([0.0, y, self.n_steps * self.rise + self.target_size / 2])
+
+    def step_index(self, x: float, y: float) -> int:
+        """Which step (1..n_steps) lies under (x, y); 0 for the landing or nothing."""
+        end = self.step_front(self.n_steps) + self.top_length
+        if abs(x) > self.width / 2 or not self.start_distance <= y < end:
+            return 0
+        return min(self.n_steps, int((y - self.start_distance) // self.tread) + 1)
+
+    def surface_height(self, x: float, y: float) -> float:
+        """Height of the stairs under (x, y); 0 on the landing, the floor or over nothing."""
+        return self.step_index(x, y) * self.rise
+
+
+def build_spec(xml_file: str, stairs: Stairs, keep_floor: bool) -> mujoco.MjSpec:
+    """The stock Ant model plus stairs, landing and target, edited through MjSpec."""
+    spec = mujoco.MjSpec.from_file(xml_file)
+    world = spec.worldbody
+    floor = spec.geom("floor")
+    if floor is not None and not keep_floor:
+        spec.delete(floor)
+
+    def box(name: str, centre: np.ndarray, half: np.ndarray, rgba: tuple) -> None:
+        # ant.xml's default class sets conaffinity 0; world geoms must collide with the ant.
+        world.add_geom(
+            name=name,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=centre,
+            size=half,
+            rgba=rgba,
+            contype=1,
+            conaffinity=1,
+            condim=3,
+        )
+
+    if not keep_floor:
+        box("landing", *stairs.landing_box(), STEP_RGBA)
+    for k in range(1, stairs.n_steps + 1):
+        box(f"stair_{k}", *stairs.step_box(k), STEP_RGBA)
+    half = np.full(3, stairs.target_size / 2)
+    box("target", stairs.target_centre, half, TARGET_RGBA)
+    # Box contacts get world-aligned friction pyramids, so Ant's diagonal legs slide on a box
+    # where they hold on the floor plane (zero-action stance 0.38 m vs 0.56 m); an elliptic
+    # cone makes friction isotropic, and box and plane then agree (0.56 m both).
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    torso = spec.body("torso")
+    torso.quat = [math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)]  # face +y
+    return spec
+
+
+class AntStairsEnv(AntEnv):
+    """Ant-v5 climbing towards a target block at the top of a flight of stairs."""
+
+    def __init__(
+        self,
+        n_steps: int = 10,
+        rise: float = 0.2,
+        tread: float = 1.0,
+        width: float = 6.0,
+        start_distance: float = 1.0,
+        top_length: float = 4.0,
+        landing_length: float = 2.0,
+        target_size: float = 1.0,
+        keep_floor: bool = False,
+        distance_penalty: float = 1.0,
+        reach_threshold: float = 0.75,
+        terminate_at_target: bool = False,
+        include_cfrc_ext_in_observation: bool = False,
+        contact_cost_weight: float = 0.0,
+        **kwargs,
+    ):
+        dims = dict(n_steps=n_steps, rise=rise, tread=tread, width=width)
+        dims.update(start_distance=start_distance, top_length=top_length)
+        dims.update(landing_length=landing_length, target_size=target_size)
+        self.stairs = Stairs(**dims)
+        self._keep_floor = bool(keep_floor)
+        self._distance_penalty = float(distance_penalty)
+        self._reach_threshold = float(reach_threshold)
+        self._terminate_at_target = bool(terminate_at_target)
+        self._stair_step = 0
+        ant_kwargs = dict(
+            include_cfrc_ext_in_observation=include_cfrc_ext_in_observation,
+            contact_cost_weight=contact_cost_weight,
+            **kwargs,
+        )
+        super().__init__(**ant_kwargs)
+        utils.EzPickle.__init__(
+            self,
+            **dims,
+            keep_floor=keep_floor,
+            distance_penalty=distance_penalty,
+            reach_threshold=reach_threshold,
+            terminate_at_target=terminate_at_target,
+            **ant_kwargs,
+        )
+        self._target = self.stairs.target_centre
+        size = self.observation_space.shape[0] + 3
+        self.observation_space = Box(low=-np.inf, high=np.inf, shape=(size,), dtype=np.float64)
+        self.observation_structure["target"] = 3
+
+    def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """Compile the MjSpec-edited model instead of loading ``xml_file`` as it is."""
+        model = build_spec(self.fullpath, self.stairs, self._keep_floor).compile()
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        return model, mujoco.MjData(model)
+
+    def distance_to_target(self) -> float:
+        """Horizontal distance from the torso to the target's centre."""
+        return float(np.hypot(*(self._target[:2] - self.data.qpos[:2])))
+
+    def reached_target(self) -> bool:
+        """Whether the torso centre is within ``reach_threshold`` of the target cube."""
+        half = self.stairs.target_size / 2
+        gap = np.maximum(np.abs(self.data.qpos[:3] - self._target) - half, 0.0)
+        return bool(np.linalg.norm(gap) <= self._reach_threshold)
+
+    @property
+    def is_healthy(self) -> bool:
+        x, y, z = self.data.qpos[:3]
+        height = z - self.stairs.surface_height(x, y)
+        min_z, max_z = self._healthy_z_range
+        return bool(np.isfinite(self.state_vector()).all() and min_z <= height <= max_z)
+
+    def reward_terms(
+        self, distance_before: float, distance_after: float, action: np.ndarray
+    ) -> tuple[float, dict[str, float]]:
+        """Ant's terms with progress toward the target as the forward term, plus the penalty."""
+        progress = self._forward_reward_weight * (distance_before - distance_after) / self.dt
+        penalty = -self._distance_penalty * float(distance_after > distance_before)
+        healthy = float(self.healthy_reward)
+        ctrl_cost = float(self.control_cost(action))
+        contact_cost = float(self.contact_cost)
+        info = {
+            "reward_forward": progress,
+            "reward_away": penalty,
+            "reward_ctrl": -ctrl_cost,
+            "reward_contact": -contact_cost,
+            "reward_survive": healthy,
+        }
+        return progress + penalty + healthy - ctrl_cost - contact_cost, info
+
+    def get_snapshot(self) -> dict:
+        """MuJoCo state plus the episode's highest step, so a resumed episode reports the same."""
+        return {"mjdata": copy.copy(self.data), "stair_step": self._stair_step}
+
+    def set_snapshot(self, state: dict) -> None:
+        mujoco.mj_copyData(self.data, self.model, state["mjdata"])
+        self._stair_step = int(state["stair_step"])
+
+    def step(self, action):
+        distance_before = self.distance_to_target()
+        self.do_simulation(action, self.frame_skip)
+        distance_after = self.distance_to_target()
+        reward, info = self.reward_terms(distance_before, distance_after, action)
+        info.update(self._stairs_info())
+        terminated = self._terminate_when_unhealthy and not self.is_healthy
+        terminated = terminated or (self._terminate_at_target and info["reached_target"])
+        if self.render_mode == "human":
+            self.render()
+        return self._get_obs(), reward, bool(terminated), False, info
+
+    def _stairs_info(self) -> dict:
+        x, y = self.data.qpos[:2]
+        self._stair_step = max(self._stair_step, self.stairs.step_index(x, y))
+        return {
+            "x_position": float(x),
+            "y_position": float(y),
+            "stair_step": self._stair_step,
+            "reached_target": self.reached_target(),
+            "distance_to_target": self.distance_to_target(),
+        }
+
+    def _get_obs(self) -> np.ndarray:
+        return np.concatenate((super()._get_obs(), self._target - self.data.qpos[:3]))
+
+    def reset_model(self) -> np.ndarray:
+        self._stair_step = 0
+        return super().reset_model()
+
+    def _get_reset_info(self) -> dict:
+        return self._stairs_info()
+
+
+if ENV_ID not in gym.registry:
+    gym.register(ENV_ID, entry_point=AntStairsEnv, max_episode_steps=1000)

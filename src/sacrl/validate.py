@@ -1,0 +1,65 @@
+"""Reject impossible config values before any work, with a message that names the key."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import torch
+from omegaconf import DictConfig
+
+from sacrl.errors import ConfigError
+
+_POSITIVE = ("total_frames", "frames_per_batch", "batch_size", "buffer_size", "eval_episodes")
+_NON_NEGATIVE = ("init_random_frames", "eval_every", "ckpt_every", "log_every", "utd_ratio")
+_ALGO_POSITIVE = ("lr", "actor_lr", "critic_lr", "alpha_lr", "value_lr", "alpha_init")
+
+
+def _check(ok: bool, key: str, value: Any, rule: str) -> None:
+    if not ok:
+        raise ConfigError(f"{key}={value!r} is invalid: {rule}")
+
+
+def _numbers(cfg: DictConfig, keys, prefix: str, test: Callable[[float], bool], rule: str):
+    for key in keys:
+        value = cfg.get(key)
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{prefix}{key}={value!r} is invalid: it must be a number")
+        _check(test(value), prefix + key, value, rule)
+
+
+def check_device(device: str) -> torch.device:
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError) as err:
+        raise ConfigError(f"device={device!r} is invalid: {err}") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"device={device!r} is invalid: CUDA is not available on this machine")
+    if dev.type not in ("cpu", "cuda", "mps"):
+        raise ConfigError(f"device={device!r} is invalid: use cpu, cuda or cuda:N")
+    return dev
+
+
+def validate(cfg: DictConfig) -> None:
+    """Raise ConfigError on the first impossible value."""
+    _numbers(cfg, _POSITIVE, "", lambda v: v > 0, "it must be > 0")
+    _numbers(cfg, _NON_NEGATIVE, "", lambda v: v >= 0, "it must be >= 0")
+    _numbers(cfg.algo, _ALGO_POSITIVE, "algo.", lambda v: v > 0, "it must be > 0")
+    _numbers(cfg.algo, ("gamma",), "algo.", lambda v: 0 < v <= 1, "it must be in (0, 1]")
+    _numbers(cfg.algo, ("tau",), "algo.", lambda v: 0 < v <= 1, "it must be in (0, 1]")
+    _check(
+        cfg.batch_size <= cfg.buffer_size,
+        "batch_size",
+        cfg.batch_size,
+        f"larger than buffer_size={cfg.buffer_size}",
+    )
+    _check(
+        cfg.init_random_frames <= cfg.total_frames,
+        "init_random_frames",
+        cfg.init_random_frames,
+        f"larger than the budget total_frames={cfg.total_frames}",
+    )
+    _check(isinstance(cfg.seed, int), "seed", cfg.seed, "it must be an integer")
+    check_device(str(cfg.device))

@@ -1,0 +1,161 @@
+"""DrakeReachEnv (issue 5): IK reset, reward against independent kinematics, one-step tracking,
+joint limits, rebuild after an integration failure, TorchRL specs."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("pydrake")
+
+from pydrake.multibody.parsing import Parser  # noqa: E402
+from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
+from torchrl.envs.utils import check_env_specs  # noqa: E402
+
+from sacrl.envs import make_env  # noqa: E402
+from sacrl.envs.drake_reach import (  # noqa: E402
+    ENV_ID,
+    IK_TOLERANCE,
+    LIMIT_MARGIN,
+    PLAN_DURATION,
+    URDF_PATH,
+    DrakeReachEnv,
+)
+
+
+@pytest.fixture(scope="module")
+def env() -> DrakeReachEnv:
+    return DrakeReachEnv()
+
+
+class Kinematics:
+    """Our own plant from the URDF, so the test does not trust the env's kinematics."""
+
+    def __init__(self) -> None:
+        self.plant = MultibodyPlant(0.0)
+        Parser(self.plant).AddModels(str(URDF_PATH))
+        self.plant.Finalize()
+        self.context = self.plant.CreateDefaultContext()
+        self.ee = self.plant.GetFrameByName("iiwa_link_ee")
+        self.low = self.plant.GetPositionLowerLimits()
+        self.high = self.plant.GetPositionUpperLimits()
+
+    def ee_position(self, q: np.ndarray) -> np.ndarray:
+        self.plant.SetPositions(self.context, q)
+        pose = self.plant.CalcRelativeTransform(self.context, self.plant.world_frame(), self.ee)
+        return np.array(pose.translation())
+
+
+@pytest.fixture(scope="module")
+def fk() -> Kinematics:
+    return Kinematics()
+
+
+def test_registered_with_75_steps() -> None:
+    assert gym.spec(ENV_ID).max_episode_steps == 75
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_reset_puts_end_effector_at_the_sampled_start(env, fk, seed) -> None:
+    obs, info = env.reset(seed=seed)
+    ee = fk.ee_position(obs[:7])
+    assert np.max(np.abs(ee - env.start_position)) <= IK_TOLERANCE + 1e-6
+    np.testing.assert_allclose(obs[7:14], 0.0)  # at rest
+    np.testing.assert_allclose(obs[14:17], ee, atol=1e-9)
+    np.testing.assert_allclose(obs[17:20], env.goal - ee, atol=1e-9)
+    assert np.all(env.goal >= env.workspace_low) and np.all(env.goal <= env.workspace_high)
+    assert info["distance"] > env.success_tolerance and not info["is_success"]
+
+
+def test_same_seed_same_episode(env) -> None:
+    first = env.reset(seed=7)[0]
+    np.testing.assert_array_equal(env.reset(seed=7)[0], first)
+
+
+def test_reward_is_minus_the_distance_from_forward_kinematics(env, fk) -> None:
+    env.reset(seed=4)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        obs, reward, terminated, _, info = env.step(rng.uniform(-1, 1, 7))
+        distance = np.linalg.norm(env.goal - fk.ee_position(obs[:7]))
+        assert reward == pytest.approx(-distance, abs=1e-9)
+        assert info["distance"] == pytest.approx(distance, abs=1e-9)
+        assert terminated == info["is_success"] == (distance < env.success_tolerance)
+
+
+def test_squared_distance_option(fk) -> None:
+    squared = DrakeReachEnv(squared_distance=True)
+    squared.reset(seed=5)
+    obs, reward, *_ = squared.step(np.full(7, 0.5))
+    assert reward == pytest.approx(-np.sum((squared.goal - fk.ee_position(obs[:7])) ** 2))
+
+
+def test_one_step_from_rest_moves_each_joint_by_about_dq(env) -> None:
+    """From rest the critically damped loop (kp 400, omega 20/s) lags the 0.1 s ramp by
+    dq exp(-omega T) = 13.5 % in continuous time, about 10 % at the 5 ms step; coupling and
+    torque saturation add a few %. So: within 20 % of dq (and 5 mrad)."""
+    rng = np.random.default_rng(6)
+    for seed in (6, 8):
+        env.reset(seed=seed)
+        action = rng.choice([-1.0, 1.0], 7) * rng.uniform(0.3, 1.0, 7)
+        q0 = env.joint_positions()
+        obs, *_ = env.step(action)
+        moved, dq = obs[:7] - q0, env.max_val * action
+        np.testing.assert_allclose(moved, dq, rtol=0.2, atol=5e-3)
+        assert np.all(np.abs(moved) <= np.abs(dq) + 5e-3)  # lags, never overshoots in-step
+
+
+def test_zero_action_holds_still(env) -> None:
+    env.reset(seed=9)
+    q0 = env.joint_positions()
+    obs, *_ = env.step(np.zeros(7))
+    np.testing.assert_allclose(obs[:7], q0, atol=1e-3)
+
+
+def test_controller_sees_the_new_plan_at_once(env) -> None:
+    """TrajectorySource caches by time; the env's SetTime must invalidate it (see _set_plan)."""
+    env.reset(seed=10)
+    sim, q0 = env._sim, env.joint_positions()
+    t0 = sim.simulator.get_context().get_time()
+    env._set_plan(t0, q0, q0 + 0.1)
+    context = sim.plan.GetMyContextFromRoot(sim.simulator.get_context())
+    desired = sim.plan.get_output_port().Eval(context)
+    np.testing.assert_allclose(desired, np.concatenate([q0, np.full(7, 0.1 / PLAN_DURATION)]))
+
+
+def test_joint_limits_hold_over_random_steps_at_the_limits(env, fk) -> None:
+    env.reset(seed=11)
+    rng = np.random.default_rng(11)
+    push = rng.choice([-1.0, 1.0], 7)
+    nearest = np.inf
+    for k in range(60):
+        action = push if k < 30 else np.where(rng.random(7) < 0.3, -push, push)
+        q = env.step(action)[0][:7]
+        assert np.all(q >= fk.low) and np.all(q <= fk.high), q
+        nearest = min(nearest, np.min(np.minimum(q - fk.low, fk.high - q)))
+    assert nearest < LIMIT_MARGIN  # the test did drive joints against their limits
+
+
+@pytest.mark.parametrize("kind", ["raise", "nan"])
+def test_injected_integration_failure_rebuilds_and_truncates(env, fk, kind) -> None:
+    env.reset(seed=12)
+    env.step(np.full(7, 0.5))
+    before, old_sim = env.sim_failures, env._sim
+    env._inject_failure(kind)
+    obs, reward, terminated, truncated, info = env.step(np.full(7, 0.5))
+    assert truncated and not terminated
+    assert env.sim_failures == info["sim_failures"] == before + 1
+    assert env._sim is not old_sim and np.all(np.isfinite(obs)) and np.isfinite(reward)
+    obs, _ = env.reset(seed=13)
+    assert np.max(np.abs(fk.ee_position(obs[:7]) - env.start_position)) <= IK_TOLERANCE + 1e-6
+    obs, reward, _, truncated, info = env.step(np.full(7, -0.5))
+    assert not truncated and info["sim_failures"] == before + 1
+    assert reward == pytest.approx(-np.linalg.norm(env.goal - fk.ee_position(obs[:7])))
+
+
+def test_unreachable_start_raises(env) -> None:
+    with pytest.raises(RuntimeError, match="inverse kinematics"):
+        env.solve_ik(np.array([3.0, 0.0, 0.5]))
+
+
+def test_torchrl_specs() -> None:
+    check_env_specs(make_env({"id": ENV_ID, "kwargs": {}}, seed=0))
