@@ -5,6 +5,8 @@
 # squared_distance: reward -distance^2 instead of -distance (the report's block-task variant).
 # workspace_low/high: the box (m, world frame) where start and goal end-effector positions are
 # sampled; report 002 gives no numbers, this one lies in front of the arm well inside reach.
+# respect_velocity_limits: cap each joint's move at its velocity limit x 0.1 s (at max_val 0.2
+# joints 1, 2, 4 get 0.148, 0.148, 0.131 rad); false = report 002's plain max_val scaling.
 name: drake_reach
 id: sacrl/DrakeReach-v0
 kwargs:
@@ -13,4 +15,5 @@ kwargs:
   squared_distance: false
   workspace_low: [0.4, -0.3, 0.2]
   workspace_high: [0.7, 0.3, 0.6]
+  respect_velocity_limits: true
 max_episode_steps: 75

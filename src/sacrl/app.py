@@ -54,8 +54,6 @@ def _job(cfg: DictConfig) -> dict:
         cfg = resumed_config(run_dir, list(HydraConfig.get().overrides.task))
     else:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
-        run_dir.mkdir(parents=True, exist_ok=True)
-        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
     summary = run.train(cfg, run_dir)
     last = summary["last_eval"]
     print(

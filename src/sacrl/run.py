@@ -131,6 +131,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> dict:
     validate(cfg)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    if not (run_dir / "config.yaml").exists():
+        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
     set_threads(cfg.get("threads"))
     seed_everything(cfg.seed)
     last = run_dir / "ckpt" / ckpt.LAST

@@ -38,6 +38,7 @@ class Kinematics:
         self.ee = self.plant.GetFrameByName("iiwa_link_ee")
         self.low = self.plant.GetPositionLowerLimits()
         self.high = self.plant.GetPositionUpperLimits()
+        self.max_speed = self.plant.GetVelocityUpperLimits()
 
     def ee_position(self, q: np.ndarray) -> np.ndarray:
         self.plant.SetPositions(self.context, q)
@@ -89,19 +90,29 @@ def test_squared_distance_option(fk) -> None:
     assert reward == pytest.approx(-np.sum((squared.goal - fk.ee_position(obs[:7])) ** 2))
 
 
-def test_one_step_from_rest_moves_each_joint_by_about_dq(env) -> None:
+def test_one_step_from_rest_moves_each_joint_by_about_dq(env, fk) -> None:
     """From rest the critically damped loop (kp 400, omega 20/s) lags the 0.1 s ramp by
     dq exp(-omega T) = 13.5 % in continuous time, about 10 % at the 5 ms step; coupling and
-    torque saturation add a few %. So: within 20 % of dq (and 5 mrad)."""
+    torque saturation add a few %. So: within 20 % of dq (and 5 mrad). dq is capped at the
+    velocity limit x 0.1 s (joints 1, 2, 4 at max_val 0.2)."""
     rng = np.random.default_rng(6)
     for seed in (6, 8):
         env.reset(seed=seed)
         action = rng.choice([-1.0, 1.0], 7) * rng.uniform(0.3, 1.0, 7)
         q0 = env.joint_positions()
         obs, *_ = env.step(action)
-        moved, dq = obs[:7] - q0, env.max_val * action
+        cap = fk.max_speed * PLAN_DURATION
+        moved, dq = obs[:7] - q0, np.clip(env.max_val * action, -cap, cap)
         np.testing.assert_allclose(moved, dq, rtol=0.2, atol=5e-3)
         assert np.all(np.abs(moved) <= np.abs(dq) + 5e-3)  # lags, never overshoots in-step
+
+
+def test_uncapped_moves_follow_max_val() -> None:
+    free = DrakeReachEnv(respect_velocity_limits=False)
+    free.reset(seed=6)
+    q0 = free.joint_positions()
+    moved = free.step(np.full(7, 0.9))[0][:7] - q0
+    np.testing.assert_allclose(moved, 0.18, rtol=0.2)  # 0.18 > the 0.148 cap of joints 1, 2
 
 
 def test_zero_action_holds_still(env) -> None:
@@ -123,6 +134,8 @@ def test_controller_sees_the_new_plan_at_once(env) -> None:
 
 
 def test_joint_limits_hold_over_random_steps_at_the_limits(env, fk) -> None:
+    """Targets stop 0.05 rad inside the limits; SAP's limit constraint (stiff, not rigid)
+    catches the rest: over 40 seeds the worst case stayed 1 mrad inside, hence 1 mrad here."""
     env.reset(seed=11)
     rng = np.random.default_rng(11)
     push = rng.choice([-1.0, 1.0], 7)
@@ -130,7 +143,7 @@ def test_joint_limits_hold_over_random_steps_at_the_limits(env, fk) -> None:
     for k in range(60):
         action = push if k < 30 else np.where(rng.random(7) < 0.3, -push, push)
         q = env.step(action)[0][:7]
-        assert np.all(q >= fk.low) and np.all(q <= fk.high), q
+        assert np.all(q >= fk.low - 1e-3) and np.all(q <= fk.high + 1e-3), q
         nearest = min(nearest, np.min(np.minimum(q - fk.low, fk.high - q)))
     assert nearest < LIMIT_MARGIN  # the test did drive joints against their limits
 

@@ -7,7 +7,11 @@ target (clipped 0.05 rad inside the joint limits) with its constant velocity as 
 and advances the simulator by 0.1 s while an ``InverseDynamicsController`` (kp 400, critically
 damped) tracks the ramp; the torques are saturated at the actuators' effort limits. From rest
 a joint covers about 0.9 dq in the step (the loop's lag, 1 - exp(-2) in continuous time) and
-finishes the rest early in the next one.
+finishes the rest early in the next one. With ``respect_velocity_limits`` (the default) a
+move is also capped at velocity limit x 0.1 s per joint: at max_val 0.2 that caps joints 1, 2
+and 4 at 0.148, 0.148 and 0.131 rad; at 0.1 (report 002's code) nothing is capped. Uncapped,
+random actions saturate the big joints' torques twice as often and the arm whips far past
+its velocity limits.
 
 Observation (20 values, float64): joint positions (7), joint velocities (7), the end-effector
 position in the world (3) and the goal relative to the end effector, ``goal - ee`` (3). The
@@ -148,10 +152,13 @@ class DrakeReachEnv(gym.Env):
         squared_distance: bool = False,
         workspace_low: Sequence[float] = (0.4, -0.3, 0.2),
         workspace_high: Sequence[float] = (0.7, 0.3, 0.6),
+        respect_velocity_limits: bool = True,
     ) -> None:
         _require_pydrake()
         if max_val <= 0 or success_tolerance <= 0:
-            raise ValueError(f"max_val ({max_val}), success_tolerance must be > 0")
+            raise ValueError(
+                f"max_val, success_tolerance must be > 0: {max_val}, {success_tolerance}"
+            )
         self.max_val = float(max_val)
         self.success_tolerance = float(success_tolerance)
         self.squared_distance = bool(squared_distance)
@@ -166,11 +173,13 @@ class DrakeReachEnv(gym.Env):
         self._ik_plant = load_arm(0.0)
         self._q_low = self._sim.plant.GetPositionLowerLimits() + LIMIT_MARGIN
         self._q_high = self._sim.plant.GetPositionUpperLimits() - LIMIT_MARGIN
+        self._dq_cap = np.inf
+        if respect_velocity_limits:
+            self._dq_cap = self._sim.plant.GetVelocityUpperLimits() * PLAN_DURATION
         self.start_position = np.zeros(3)
         self.goal = np.zeros(3)
         self._fail_next: str | None = None
 
-    # -- state access -----------------------------------------------------------------------
     def joint_positions(self) -> np.ndarray:
         return self._sim.plant.GetPositions(self._sim.plant_context).copy()
 
@@ -214,7 +223,6 @@ class DrakeReachEnv(gym.Env):
         # value) invalidates it, so the controller sees the new plan from t0 on.
         self._sim.simulator.get_mutable_context().SetTime(t0)
 
-    # -- reset ------------------------------------------------------------------------------
     def _sample_workspace(self) -> np.ndarray:
         return self.np_random.uniform(self.workspace_low, self.workspace_high)
 
@@ -255,7 +263,6 @@ class DrakeReachEnv(gym.Env):
             self.goal = self._sample_workspace()
         return self._obs(), self._score()[1]
 
-    # -- step -------------------------------------------------------------------------------
     def _advance(self, t: float) -> bool:
         """Advance to ``t``; False if the integration raised or left a non-finite state."""
         fail, self._fail_next = self._fail_next, None
@@ -280,6 +287,7 @@ class DrakeReachEnv(gym.Env):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         dq = self.max_val * np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        dq = np.clip(dq, -self._dq_cap, self._dq_cap)
         q0 = self.joint_positions()
         t0 = self._sim.simulator.get_context().get_time()
         self._set_plan(t0, q0, np.clip(q0 + dq, self._q_low, self._q_high))

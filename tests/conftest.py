@@ -1,0 +1,41 @@
+"""Shared fixtures: compose sacrl's config the way the CLI does, with tiny budgets."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+
+from sacrl.app import config_dir
+
+torch.set_num_threads(1)
+os.environ.setdefault("WANDB_SILENT", "true")
+
+TINY = [
+    "total_frames=300",
+    "init_random_frames=100",
+    "frames_per_batch=50",
+    "batch_size=32",
+    "buffer_size=1000",
+    "log_every=100",
+    "eval_every=150",
+    "eval_episodes=2",
+    "ckpt_every=150",
+    "algo.hidden_sizes=[32,32]",
+    "threads=1",
+    "progress=false",
+]
+
+
+def make_cfg(*overrides: str, tiny: bool = True):
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        return compose("config", overrides=[*(TINY if tiny else []), *overrides])
+
+
+@pytest.fixture
+def cfg_factory():
+    return make_cfg
