@@ -1,0 +1,104 @@
+"""``python -m sacrl`` as a user types it: from any directory, Ctrl-C/SIGTERM, resume."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+from sacrl import checkpoint as ckpt
+from tests.conftest import TINY
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def sacrl(*args: str, cwd: Path, env: dict | None = None, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "sacrl", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, **(env or {})},
+        **kw,
+    )
+
+
+def test_runs_from_another_directory_and_says_where(tmp_path):
+    out = sacrl(*TINY, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "results in" in out.stdout
+    run_dir = Path(out.stdout.split("results in")[-1].strip())
+    assert run_dir.is_relative_to(tmp_path / "outputs")
+    assert (run_dir / "metrics.csv").exists() and (run_dir / ".hydra" / "config.yaml").exists()
+
+
+def test_unknown_algo_lists_the_choices(tmp_path):
+    out = sacrl("algo=nope", cwd=tmp_path)
+    assert out.returncode != 0
+    assert "Could not find 'algo/nope'" in out.stderr and "sac" in out.stderr
+
+
+def test_bad_value_exits_with_the_key(tmp_path):
+    out = sacrl(*TINY, "algo.gamma=2", cwd=tmp_path)
+    assert out.returncode == 2
+    assert "algo.gamma=2" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_sigterm_leaves_a_loadable_checkpoint_then_resume_finishes(tmp_path):
+    run_dir = tmp_path / "run"
+    args = [*TINY, "total_frames=200000", "ckpt_every=0", f"hydra.run.dir={run_dir}"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sacrl", *args],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 120
+    while not (run_dir / "metrics.csv").exists() and time.time() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr
+    assert "interrupted" in stdout
+    state = ckpt.load(run_dir / "ckpt" / ckpt.LAST)
+    frames = state["counters"]["frames"]
+    assert 100 <= frames < 200000
+    out = sacrl(f"resume={run_dir}", f"total_frames={frames + 100}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert f"done after {frames + 100} frames" in out.stdout
+    assert ckpt.load(run_dir / "ckpt" / ckpt.LAST)["counters"]["frames"] == frames + 100
+
+
+def test_wheel_carries_conf_and_runs_from_it(tmp_path):
+    build = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(REPO)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert build.returncode == 0, build.stderr
+    wheel = next(tmp_path.glob("sacrl-*.whl"))
+    with zipfile.ZipFile(wheel) as zf:
+        names = zf.namelist()
+        assert "sacrl/conf/config.yaml" in names and "sacrl/conf/algo/sac.yaml" in names
+        zf.extractall(tmp_path / "site")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    env = {"PYTHONPATH": str(tmp_path / "site")}
+    where = subprocess.run(
+        [sys.executable, "-c", "import sacrl.app as a; print(a.config_dir())"],
+        cwd=elsewhere,
+        capture_output=True,
+        text=True,
+        env={**os.environ, **env},
+    )
+    assert where.stdout.strip() == str(tmp_path / "site" / "sacrl" / "conf")
+    out = sacrl("env=ant", "--cfg", "job", cwd=elsewhere, env=env)
+    assert out.returncode == 0, out.stderr
+    assert "id: Ant-v5" in out.stdout
