@@ -62,4 +62,6 @@ def validate(cfg: DictConfig) -> None:
         f"larger than the budget total_frames={cfg.total_frames}",
     )
     _check(isinstance(cfg.seed, int), "seed", cfg.seed, "it must be an integer")
+    impl = cfg.algo.get("impl")
+    _check(impl in (None, "fused", "torchrl"), "algo.impl", impl, "use fused or torchrl")
     check_device(str(cfg.device))

@@ -8,7 +8,8 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from sacrl.algos.sac import SAC
+from sacrl.algos.sac import make_sac
+from sacrl.algos.sac_fused import FusedSAC
 from sacrl.envs import make_env
 from tests.conftest import make_cfg
 
@@ -49,75 +50,120 @@ def squashed_sample(actor_net, obs, eps):
     return torch.tanh(u), (gauss - log_det).sum(-1)
 
 
-def expected_losses(algo: SAC, batch: TensorDict, seed: int) -> dict[str, torch.Tensor]:
-    actor_net = algo.policy.module[0].module[0]  # the MLP under the Gaussian head
-    loss = algo.loss
-    qs = [loss.qvalue_network_params[i] for i in range(2)]
-    tqs = [loss.target_qvalue_network_params[i] for i in range(2)]
+class Nets:
+    """The networks of either implementation, as plain functions of tensors."""
 
-    def q(params, obs, act):
-        with params.to_module(loss.qvalue_network):
-            return loss.qvalue_network.module.net(torch.cat([obs, act], -1)).squeeze(-1)
+    def __init__(self, algo):
+        self.algo = algo
+        if isinstance(algo, FusedSAC):
+            self.actor_mlp = algo.actor_net[0]
+            self.log_alpha, self.target_entropy = algo.log_alpha, algo.target_entropy
+        else:
+            self.actor_mlp = algo.policy.module[0].module[0]
+            self.log_alpha, self.target_entropy = algo.loss.log_alpha, algo.loss.target_entropy
 
-    alpha = loss.log_alpha.exp().detach()
+    def q(self, i: int, obs, act, target: bool = False):
+        x = torch.cat([obs, act], -1)
+        if isinstance(self.algo, FusedSAC):
+            return (self.algo.q_target if target else self.algo.q)(x)[i].squeeze(-1)
+        loss = self.algo.loss
+        params = loss.target_qvalue_network_params if target else loss.qvalue_network_params
+        with params[i].to_module(loss.qvalue_network):
+            return loss.qvalue_network.module.net(x).squeeze(-1)
+
+    def q_params(self, target: bool = False) -> torch.Tensor:
+        if isinstance(self.algo, FusedSAC):
+            net = self.algo.q_target if target else self.algo.q
+            return torch.cat([p.detach().flatten() for p in net.parameters()])
+        loss = self.algo.loss
+        params = loss.target_qvalue_network_params if target else loss.qvalue_network_params
+        return torch.cat([p.detach().flatten() for p in params.values(True, True)])
+
+
+def expected_losses(nets: Nets, batch: TensorDict, seed: int) -> dict[str, torch.Tensor]:
+    alpha = nets.log_alpha.exp().detach()
     n, a_dim = batch.shape[0], batch["action"].shape[-1]
-    torch.manual_seed(seed)  # SACLoss draws next actions first, then current ones
+    torch.manual_seed(seed)  # both draw next actions first, then current ones
     eps_next, eps_now = torch.randn(n, a_dim), torch.randn(n, a_dim)
     with torch.no_grad():
         nobs = batch["next", "observation"]
-        a2, logp2 = squashed_sample(actor_net, nobs, eps_next)
-        v_next = torch.min(q(tqs[0], nobs, a2), q(tqs[1], nobs, a2)) - alpha * logp2
+        a2, logp2 = squashed_sample(nets.actor_mlp, nobs, eps_next)
+        q_next = torch.min(nets.q(0, nobs, a2, target=True), nets.q(1, nobs, a2, target=True))
         not_done = 1 - batch["next", "terminated"].float().squeeze(-1)
-        y = batch["next", "reward"].squeeze(-1) + GAMMA * not_done * v_next
+        y = batch["next", "reward"].squeeze(-1) + GAMMA * not_done * (q_next - alpha * logp2)
     obs, act = batch["observation"], batch["action"]
-    # J_Q for each network on the full batch (TorchRL sums the two, without the 1/2).
-    loss_q = sum(((q(p, obs, act) - y) ** 2).mean() for p in qs)
-    a1, logp1 = squashed_sample(actor_net, obs, eps_now)
-    q_pi = torch.min(q(qs[0], obs, a1), q(qs[1], obs, a1))
+    # J_Q for each network on the full batch (the implementations sum both, without the 1/2).
+    loss_q = sum(((nets.q(i, obs, act) - y) ** 2).mean() for i in range(2))
+    a1, logp1 = squashed_sample(nets.actor_mlp, obs, eps_now)
+    q_pi = torch.min(nets.q(0, obs, a1), nets.q(1, obs, a1))
     return {
         "loss_qvalue": loss_q,
         "loss_actor": (alpha * logp1 - q_pi).mean(),  # J_pi
-        "loss_alpha": (-loss.log_alpha * (logp1.detach() + loss.target_entropy)).mean(),
+        "loss_alpha": (-nets.log_alpha * (logp1.detach() + nets.target_entropy)).mean(),
     }
 
 
-def test_update_matches_paper_equations(env):
+IMPLS = ["fused", "torchrl"]
+
+
+@pytest.mark.parametrize("impl", IMPLS)
+def test_update_matches_paper_equations(env, impl):
     torch.manual_seed(0)
-    algo = SAC(env, hidden_sizes=(32, 32), gamma=GAMMA, tau=TAU)
+    algo = make_sac(env, impl=impl, hidden_sizes=(32, 32), gamma=GAMMA, tau=TAU)
+    nets = Nets(algo)
     batch = fixed_batch(env)
-    want = expected_losses(algo, batch, seed=123)
+    want = expected_losses(nets, batch, seed=123)
     torch.manual_seed(123)
     got = algo.update(batch.clone())
     for key, value in want.items():
         torch.testing.assert_close(got[key], value.detach(), rtol=1e-4, atol=1e-5)
-    assert algo.loss.target_entropy == -env.action_spec.shape[-1]
+    assert nets.target_entropy == -env.action_spec.shape[-1]
 
 
-def test_update_moves_parameters_and_targets_by_tau(env):
+@pytest.mark.parametrize("impl", IMPLS)
+def test_update_moves_parameters_and_targets_by_tau(env, impl):
     torch.manual_seed(0)
-    algo = SAC(env, hidden_sizes=(32, 32), gamma=GAMMA, tau=TAU)
-    loss = algo.loss
-    actor0 = loss.actor_network_params.clone()
-    q0 = loss.qvalue_network_params.clone()
-    target0 = loss.target_qvalue_network_params.clone()
-    alpha0 = loss.log_alpha.detach().clone()
+    algo = make_sac(env, impl=impl, hidden_sizes=(32, 32), gamma=GAMMA, tau=TAU)
+    nets = Nets(algo)
+    actor0 = torch.cat([p.detach().flatten().clone() for p in nets.actor_mlp.parameters()])
+    q0, target0 = nets.q_params().clone(), nets.q_params(target=True).clone()
+    assert torch.equal(q0, target0)
+    alpha0 = nets.log_alpha.item()
     algo.update(fixed_batch(env))
-    q1 = loss.qvalue_network_params
-    for name, val in [("actor", actor0), ("q", q0)]:
-        now = loss.actor_network_params if name == "actor" else q1
-        assert not torch.allclose(
-            torch.cat([v.flatten() for v in now.values(True, True)]),
-            torch.cat([v.flatten() for v in val.values(True, True)]),
-        )
-    assert loss.log_alpha.item() != alpha0.item()
+    actor1 = torch.cat([p.detach().flatten() for p in nets.actor_mlp.parameters()])
+    q1 = nets.q_params()
+    assert not torch.allclose(actor1, actor0) and not torch.allclose(q1, q0)
+    assert nets.log_alpha.item() != alpha0
     # Polyak: target <- (1 - tau) target + tau * online (the online weights after the step)
-    want = target0.apply(lambda t, o: (1 - TAU) * t + TAU * o, q1.detach())
-    torch.testing.assert_close(loss.target_qvalue_network_params.to_dict(), want.to_dict())
+    torch.testing.assert_close(nets.q_params(target=True), (1 - TAU) * target0 + TAU * q1)
 
 
-def test_fixed_temperature_keeps_alpha(env):
-    algo = SAC(env, hidden_sizes=(32, 32), learn_alpha=False, alpha_init=0.1)
+@pytest.mark.parametrize("impl", IMPLS)
+def test_fixed_temperature_keeps_alpha(env, impl):
+    algo = make_sac(env, impl=impl, hidden_sizes=(32, 32), learn_alpha=False, alpha_init=0.1)
     out = algo.update(fixed_batch(env))
     assert out["alpha"].item() == pytest.approx(0.1)
     algo.update(fixed_batch(env))
-    assert algo.loss.log_alpha.exp().item() == pytest.approx(0.1)
+    assert Nets(algo).log_alpha.exp().item() == pytest.approx(0.1)
+
+
+def test_implementations_agree_step_by_step(env):
+    """Same initial weights and noise: fused and TorchRL give the same losses for 5 steps."""
+    torch.manual_seed(0)
+    fused = make_sac(env, impl="fused", hidden_sizes=(32, 32))
+    ref = make_sac(env, impl="torchrl", hidden_sizes=(32, 32))
+    ref.policy.load_state_dict(fused.policy.state_dict())
+    for i in range(2):
+        for j, (w, b) in enumerate(fused.q.layers()):
+            for params in (ref.loss.qvalue_network_params, ref.loss.target_qvalue_network_params):
+                layer = params[i]["module", "net", str(2 * j)]
+                layer["weight"].data.copy_(w[i].T)
+                layer["bias"].data.copy_(b[i, 0])
+    for step in range(5):
+        batch = fixed_batch(env)
+        torch.manual_seed(step)
+        a = fused.update(batch.clone())
+        torch.manual_seed(step)
+        b = ref.update(batch.clone())
+        for key in ("loss_qvalue", "loss_actor", "loss_alpha", "alpha"):
+            torch.testing.assert_close(a[key], b[key], rtol=1e-4, atol=1e-5)

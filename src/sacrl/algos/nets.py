@@ -5,9 +5,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
-from tensordict.nn import TensorDictModule
+from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
-from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.modules import (
+    MLP,
+    AdditiveGaussianModule,
+    ProbabilisticActor,
+    TanhModule,
+    TanhNormal,
+    ValueOperator,
+)
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # SAC papers clamp log sigma to this range
 
@@ -74,3 +81,40 @@ def qvalue(env, hidden: Sequence[int], device) -> ValueOperator:
 def state_value(env, hidden: Sequence[int], device) -> ValueOperator:
     """V(s): an MLP on the observation."""
     return ValueOperator(mlp(obs_dim(env), 1, hidden, device), in_keys=["observation"])
+
+
+def bounded_deterministic_actor(
+    env, hidden: Sequence[int], device, max_val: float = 1.0
+) -> TensorDictSequential:
+    """a = mid + max_val * half * tanh(MLP(s)): report 002's ``max_val * tanh(x)`` on the
+    env's action bounds (max_val = 1 spans them, max_val < 1 a centred part of them)."""
+    if not 0 < max_val <= 1:
+        raise ValueError(f"max_val must be in (0, 1], got {max_val}")
+    low, high = _bounds(env, device)
+    mid, half = (high + low) / 2, max_val * (high - low) / 2
+    net = TensorDictModule(
+        mlp(obs_dim(env), act_dim(env), hidden, device),
+        in_keys=["observation"],
+        out_keys=["action_preactivation"],
+    )
+    squash = TanhModule(["action_preactivation"], ["action"], low=mid - half, high=mid + half)
+    return TensorDictSequential(net, squash)
+
+
+def gaussian_exploration(actor, env, sigma: float, device) -> TensorDictSequential:
+    """The actor plus N(0, (sigma * half range)^2) noise, projected onto the action bounds.
+
+    TorchRL's module adds the noise only in RANDOM exploration mode (the collector), never
+    in DETERMINISTIC mode (evaluation). sigma is constant: it is never annealed.
+    """
+    low, high = _bounds(env, device)
+    noise = AdditiveGaussianModule(
+        spec=env.action_spec.to(device), sigma_init=float(sigma), sigma_end=float(sigma)
+    ).to(device)
+    noise.std = (high - low) / 2  # per-dimension scale: a fraction of each half range
+    return TensorDictSequential(actor, noise)
+
+
+def _bounds(env, device) -> tuple[torch.Tensor, torch.Tensor]:
+    space = env.action_spec.space
+    return space.low.to(device).float(), space.high.to(device).float()

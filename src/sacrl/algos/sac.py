@@ -17,8 +17,19 @@ from torchrl.objectives import SACLoss, SoftUpdate
 from sacrl.algos import nets
 
 
+def make_sac(env, *, impl: str = "fused", **kwargs):
+    """``impl=fused`` (the fast default, ``sac_fused.py``) or ``impl=torchrl`` (``SACLoss``)."""
+    if impl == "fused":
+        from sacrl.algos.sac_fused import FusedSAC
+
+        return FusedSAC(env, **kwargs)
+    if impl == "torchrl":
+        return SAC(env, **kwargs)
+    raise ValueError(f"algo.impl={impl!r} is invalid: use fused or torchrl")
+
+
 class SAC:
-    """SAC (v2): actor, twin Q, temperature; one optimiser with a parameter group each."""
+    """SAC (v2) on TorchRL's ``SACLoss``: actor, twin Q, temperature, one optimiser."""
 
     def __init__(
         self,

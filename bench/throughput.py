@@ -1,0 +1,143 @@
+"""End-to-end training throughput: sacrl against Stable-Baselines3, same settings.
+
+Batch 256, 256-256 networks, one gradient update per env frame, the same random warm-up,
+the same torch thread count; evaluation off. Each measurement is a fresh subprocess, the
+tools alternate, and the table quotes medians of env frames per second over the learning
+phase (warm-up excluded) and their ratio.
+
+    python bench/throughput.py --envs Reacher-v5 Ant-v5 --algos sac --repeats 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+RESULTS = Path(__file__).parent / "results"
+SACRL_ENV = {"Reacher-v5": "reacher", "Ant-v5": "ant"}
+
+
+def run_sb3(algo: str, env_id: str, warmup: int, frames: int, threads: int) -> float:
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import SAC, TD3
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    torch.set_num_threads(threads)
+
+    class Clock(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps == warmup:
+                self.t0 = time.perf_counter()
+            return True
+
+    cls = {"sac": SAC, "td3": TD3}[algo]
+    model = cls(
+        "MlpPolicy", gym.make(env_id), batch_size=256, learning_starts=warmup, train_freq=1,
+        gradient_steps=1, buffer_size=1_000_000, policy_kwargs={"net_arch": [256, 256]},
+        device="cpu", seed=0,
+    )
+    clock = Clock()
+    model.learn(total_timesteps=warmup + frames, callback=clock)
+    return frames / (time.perf_counter() - clock.t0)
+
+
+def run_sacrl(algo: str, env_id: str, warmup: int, frames: int, threads: int,
+              extra: list[str]) -> float:
+    import csv
+
+    from hydra import compose, initialize_config_dir
+
+    from sacrl.app import config_dir
+    from sacrl.run import train
+
+    overrides = [
+        f"algo={algo}", f"env={SACRL_ENV[env_id]}", f"threads={threads}", "progress=false",
+        f"init_random_frames={warmup}", f"total_frames={warmup + frames}", "batch_size=256",
+        "algo.hidden_sizes=[256,256]", "utd_ratio=1", "eval_every=0", "ckpt_every=0",
+        f"log_every={warmup}", *extra,
+    ]
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    with tempfile.TemporaryDirectory() as run_dir:
+        train(cfg, run_dir)
+        with open(Path(run_dir) / "metrics.csv") as f:
+            rows = [r for r in csv.DictReader(f) if int(r["frames"]) >= warmup]
+    first, last = rows[0], rows[-1]
+    return (int(last["frames"]) - int(first["frames"])) / (
+        float(last["wall_s"]) - float(first["wall_s"])
+    )
+
+
+def one(args) -> None:
+    """Child process: one measurement, printed as JSON."""
+    if args.tool == "sb3":
+        fps = run_sb3(args.algo, args.env, args.warmup, args.frames, args.threads)
+    else:
+        fps = run_sacrl(args.algo, args.env, args.warmup, args.frames, args.threads, args.extra)
+    print(json.dumps({"fps": fps}))
+
+
+def measure(tool: str, algo: str, env: str, args) -> float:
+    cmd = [sys.executable, __file__, "--one", tool, "--algos", algo, "--envs", env,
+           "--warmup", str(args.warmup), "--frames", str(args.frames),
+           "--threads", str(args.threads), "--", *args.extra]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])["fps"]
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--envs", nargs="+", default=["Reacher-v5", "Ant-v5"])
+    p.add_argument("--algos", nargs="+", default=["sac"])
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--warmup", type=int, default=1000)
+    p.add_argument("--frames", type=int, default=3000)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--one", choices=["sb3", "sacrl"])
+    p.add_argument("--name", default="throughput")
+    p.add_argument("extra", nargs="*", help="extra sacrl overrides, after --")
+    args = p.parse_args()
+    if args.one:
+        args.tool, args.algo, args.env = args.one, args.algos[0], args.envs[0]
+        return one(args)
+    table = []
+    for env in args.envs:
+        for algo in args.algos:
+            fps = {"sacrl": [], "sb3": []}
+            for r in range(args.repeats):
+                for tool in ("sacrl", "sb3") if r % 2 == 0 else ("sb3", "sacrl"):
+                    fps[tool].append(measure(tool, algo, env, args))
+                    print(f"{env} {algo} {tool}: {fps[tool][-1]:.1f} frames/s", flush=True)
+            med = {k: statistics.median(v) for k, v in fps.items()}
+            table.append({"env": env, "algo": algo, "sacrl_fps": fps["sacrl"],
+                          "sb3_fps": fps["sb3"], "sacrl_median": med["sacrl"],
+                          "sb3_median": med["sb3"], "ratio": med["sacrl"] / med["sb3"]})
+    write(table, args)
+
+
+def write(table: list[dict], args) -> None:
+    RESULTS.mkdir(exist_ok=True)
+    command = "python bench/throughput.py " + " ".join(sys.argv[1:])
+    meta = {"command": command, "threads": args.threads, "warmup": args.warmup,
+            "frames": args.frames, "repeats": args.repeats, "date": time.strftime("%Y-%m-%d")}
+    (RESULTS / f"{args.name}.json").write_text(json.dumps({"meta": meta, "rows": table}, indent=2))
+    lines = [f"# {args.name}", "", f"`{command}`", "",
+             f"{args.repeats} alternating runs each, {args.frames} learning frames after "
+             f"{args.warmup} random ones, torch threads {args.threads}, medians.", "",
+             "| env | algo | sacrl frames/s | SB3 frames/s | ratio |", "|---|---|---|---|---|"]
+    for row in table:
+        lines.append(f"| {row['env']} | {row['algo']} | {row['sacrl_median']:.1f} | "
+                     f"{row['sb3_median']:.1f} | {row['ratio']:.2f}x |")
+    (RESULTS / f"{args.name}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

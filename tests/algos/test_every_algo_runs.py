@@ -1,0 +1,60 @@
+"""Every algo in conf/algo trains a tiny job on each env; sac_v and td3 save and load."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import pytest
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from sacrl.algos.sac_v import SACV
+from sacrl.algos.td3 import TD3
+from sacrl.app import config_dir
+from sacrl.envs import make_env
+from sacrl.run import train
+from tests.algos.test_sac_v import fixed_batch
+from tests.conftest import make_cfg
+
+ALGOS = sorted(p.stem for p in (Path(config_dir()) / "algo").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("env", ["reacher", "ant"])
+@pytest.mark.parametrize("algo", ALGOS)
+def test_tiny_job_runs(algo, env, tmp_path):
+    summary = train(make_cfg(f"algo={algo}", f"env={env}", "eval_episodes=1"), tmp_path)
+    assert summary["status"] == "done" and summary["frames"] == 300
+    with open(tmp_path / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert int(rows[-1]["frames"]) == 300
+    assert float(rows[-1]["train/loss_qvalue"]) > 0
+    assert rows[-1]["eval/return_mean"]
+
+
+@pytest.mark.parametrize("cls", [SACV, TD3])
+def test_state_dict_round_trip(cls):
+    env = make_env(make_cfg().env, seed=0)
+    torch.manual_seed(0)
+    algo = cls(env, hidden_sizes=(32, 32))
+    batch = fixed_batch(env, 17)
+    for _ in range(3):
+        algo.update(batch.clone())
+    buf = io.BytesIO()
+    torch.save(algo.state_dict(), buf)  # as a checkpoint stores it
+    buf.seek(0)
+    torch.manual_seed(1)  # different initial weights, all overwritten by the load
+    copy = cls(env, hidden_sizes=(32, 32))
+    copy.load_state_dict(torch.load(buf, weights_only=False))
+    td = env.reset()
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        torch.testing.assert_close(
+            copy.policy(td.clone())["action"], algo.policy(td.clone())["action"]
+        )
+    # the optimiser state and (TD3) the delay counter came along: the next update matches
+    outs = []
+    for agent in (algo, copy):
+        torch.manual_seed(7)
+        outs.append(agent.update(batch.clone()))
+    torch.testing.assert_close(outs[0].to_dict(), outs[1].to_dict())

@@ -1,0 +1,153 @@
+"""SAC-V's three losses against the 2018 paper's equations, computed here independently."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from sacrl.algos.sac_v import SACV
+from sacrl.envs import make_env
+from tests.conftest import make_cfg
+
+GAMMA, TAU, ALPHA, REWARD_SCALE = 0.9, 0.05, 0.3, 2.5
+
+
+@pytest.fixture(scope="module")
+def env():
+    return make_env(make_cfg().env, seed=0)
+
+
+def make_algo(env, **kwargs) -> SACV:
+    torch.manual_seed(0)
+    kw = dict(gamma=GAMMA, tau=TAU, alpha=ALPHA, reward_scale=REWARD_SCALE)
+    return SACV(env, hidden_sizes=(32, 32), **{**kw, **kwargs})
+
+
+def fixed_batch(env, n: int = 17) -> TensorDict:
+    """Random transitions; some truncated but not terminated (those must still bootstrap)."""
+    g = torch.Generator().manual_seed(1)
+    o, a = env.observation_spec["observation"].shape[-1], env.action_spec.shape[-1]
+    terminated = torch.rand(n, 1, generator=g) < 0.3
+    truncated = ~terminated & (torch.rand(n, 1, generator=g) < 0.3)
+    return TensorDict(
+        {
+            "observation": torch.randn(n, o, generator=g),
+            "action": torch.rand(n, a, generator=g) * 2 - 1,
+            "next": {
+                "observation": torch.randn(n, o, generator=g),
+                "reward": torch.randn(n, 1, generator=g),
+                "terminated": terminated,
+                "truncated": truncated,
+                "done": terminated | truncated,
+            },
+        },
+        batch_size=[n],
+    )
+
+
+def squashed_sample(actor_net, obs, eps):
+    """a = tanh(mu + sigma * eps) and log pi(a|s) with the tanh change of variables."""
+    loc, log_std = actor_net(obs).chunk(2, -1)
+    std = log_std.clamp(-20, 2).exp()
+    u = loc + std * eps
+    gauss = -0.5 * eps.pow(2) - std.log() - 0.5 * math.log(2 * math.pi)
+    log_det = 2 * (math.log(2) - u - torch.nn.functional.softplus(-2 * u))
+    return torch.tanh(u), (gauss - log_det).sum(-1)
+
+
+def expected_losses(algo: SACV, batch: TensorDict, seed: int, actor_q: str) -> dict:
+    loss = algo.loss
+    actor_net = algo.policy.module[0].module[0]  # the MLP under the Gaussian head
+
+    def q(i, obs, act):
+        with loss.qvalue_network_params[i].to_module(loss.qvalue_network):
+            return loss.qvalue_network.module.net(torch.cat([obs, act], -1)).squeeze(-1)
+
+    def v(params, obs):
+        with params.to_module(loss.value_network):
+            return loss.value_network.module(obs).squeeze(-1)
+
+    obs, act = batch["observation"], batch["action"]
+    torch.manual_seed(seed)  # the loss draws one action from pi(.|s), nothing else
+    a_pi, logp = squashed_sample(actor_net, obs, torch.randn(*act.shape))
+    q_pi = [q(i, obs, a_pi) for i in range(2)]
+    min_q_pi = torch.min(*q_pi)
+    # Eq. 5: V regressed on min_i Q_i(s, a~pi) - alpha log pi(a|s)
+    j_v = 0.5 * (v(loss.value_network_params, obs) - (min_q_pi - ALPHA * logp)).pow(2).mean()
+    # Eq. 7-8: each Q on the full batch; d = terminated (truncated transitions bootstrap)
+    nxt = batch["next"]
+    not_term = 1 - nxt["terminated"].float().squeeze(-1)
+    v_next = v(loss.target_value_network_params, nxt["observation"])
+    y = REWARD_SCALE * nxt["reward"].squeeze(-1) + GAMMA * not_term * v_next
+    j_q = sum(0.5 * (q(i, obs, act) - y).pow(2).mean() for i in range(2))
+    # Eq. 12 with the reparameterised action
+    q_actor = min_q_pi if actor_q == "min" else q_pi[0]
+    j_pi = (ALPHA * logp - q_actor).mean()
+    return {"loss_value": j_v, "loss_qvalue": j_q, "loss_actor": j_pi, "entropy": -logp.mean()}
+
+
+@pytest.mark.parametrize("n", [17, 1])
+@pytest.mark.parametrize("actor_q", ["min", "q1"])
+def test_losses_match_paper_equations(env, n, actor_q):
+    algo = make_algo(env, actor_q=actor_q)
+    batch = fixed_batch(env, n)
+    with torch.no_grad():
+        want = expected_losses(algo, batch, seed=123, actor_q=actor_q)
+    torch.manual_seed(123)
+    got = algo.update(batch.clone())
+    for key, value in want.items():
+        torch.testing.assert_close(got[key], value, rtol=1e-4, atol=1e-5, msg=key)
+    assert got["alpha"].item() == pytest.approx(ALPHA)
+
+
+def _grads(params) -> list[torch.Tensor | None]:
+    return [p.grad for p in params.values(True, True)]
+
+
+def test_each_loss_reaches_only_its_own_network(env):
+    algo = make_algo(env)
+    loss = algo.loss
+    groups = {
+        "loss_actor": loss.actor_network_params,
+        "loss_qvalue": loss.qvalue_network_params,
+        "loss_value": loss.value_network_params,
+    }
+    out = loss(fixed_batch(env))
+    for key in groups:
+        for params in groups.values():
+            for p in params.values(True, True):
+                p.grad = None
+        out[key].backward(retain_graph=True)
+        for other_key, params in groups.items():
+            touched = [g is not None and bool(g.abs().sum() > 0) for g in _grads(params)]
+            assert any(touched) if other_key == key else not any(touched), (key, other_key)
+    assert not any(p.requires_grad for p in loss.target_value_network_params.values(True, True))
+
+
+def test_only_v_has_a_target_network(env):
+    algo = make_algo(env)
+    targets = [name for name, _ in algo.loss.named_children() if name.startswith("target_")]
+    assert targets == ["target_value_network_params"]
+    assert algo.target_update._target_names == ["target_value_network_params"]
+    assert not [k for k in algo.loss.state_dict() if k.startswith(("target_actor", "target_q"))]
+
+
+def test_update_moves_target_v_by_tau(env):
+    algo = make_algo(env)
+    loss = algo.loss
+    v0 = loss.value_network_params.clone()
+    target0 = loss.target_value_network_params.clone()
+    algo.update(fixed_batch(env))
+    v1 = loss.value_network_params.detach()
+    assert not torch.allclose(v1["module", "0", "weight"], v0["module", "0", "weight"])
+    # Polyak: target <- (1 - tau) target + tau * V (the weights after the step)
+    want = target0.apply(lambda t, o: (1 - TAU) * t + TAU * o, v1)
+    torch.testing.assert_close(loss.target_value_network_params.to_dict(), want.to_dict())
+
+
+def test_rejects_unknown_actor_q(env):
+    with pytest.raises(ValueError, match="actor_q"):
+        make_algo(env, actor_q="mean")

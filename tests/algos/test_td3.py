@@ -1,0 +1,127 @@
+"""TD3: delayed actor and target updates, clipped target smoothing, exploration noise."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from sacrl.algos.td3 import TD3
+from sacrl.envs import make_env
+from tests.algos.test_sac_v import fixed_batch
+from tests.conftest import make_cfg
+
+GAMMA = 0.9
+
+
+@pytest.fixture(scope="module")
+def env():
+    return make_env(make_cfg().env, seed=0)
+
+
+def make_algo(env, **kwargs) -> TD3:
+    torch.manual_seed(0)
+    return TD3(env, hidden_sizes=(32, 32), gamma=GAMMA, **kwargs)
+
+
+def flat(params) -> torch.Tensor:
+    return torch.cat([p.detach().flatten() for p in params.values(True, True)]).clone()
+
+
+@pytest.mark.parametrize("delay", [2, 3])
+def test_actor_and_targets_change_only_every_policy_delay_updates(env, delay):
+    algo = make_algo(env, policy_delay=delay)
+    loss = algo.loss
+    parts = {
+        "critic": loss.qvalue_network_params,
+        "actor": loss.actor_network_params,
+        "target_actor": loss.target_actor_network_params,
+        "target_critic": loss.target_qvalue_network_params,
+    }
+    batch = fixed_batch(env, 17)
+    for call in range(2 * delay + 1):
+        before = {k: flat(v) for k, v in parts.items()}
+        algo.update(batch.clone())
+        changed = {k: not torch.equal(before[k], flat(v)) for k, v in parts.items()}
+        delayed = call % delay == 0  # the 1st, (d+1)-th, ... call
+        assert changed == {
+            "critic": True,
+            "actor": delayed,
+            "target_actor": delayed,
+            "target_critic": delayed,
+        }, call
+    assert algo.updates == 2 * delay + 1
+    assert algo.state_dict()["updates"] == algo.updates
+
+
+def _target_actor(loss, obs):
+    with loss.target_actor_network_params.to_module(loss.actor_network):
+        return loss.actor_network(TensorDict({"observation": obs}, obs.shape[:-1]))["action"]
+
+
+def _target_q(loss, i, obs, act):
+    with loss.target_qvalue_network_params[i].to_module(loss.qvalue_network):
+        return loss.qvalue_network.module.net(torch.cat([obs, act], -1)).squeeze(-1)
+
+
+@pytest.mark.parametrize("noise_clip", [0.5, 1.5])
+def test_target_smoothing_noise_is_clipped_then_bounded(env, monkeypatch, noise_clip):
+    """Huge N(0, sigma) draws: target actions sit exactly noise_clip from the target actor's,
+    then clamped to the action bounds (Eq. 14); the critics' target uses those actions."""
+    algo = make_algo(env, policy_noise=1e3, noise_clip=noise_clip)
+    loss, batch = algo.loss, fixed_batch(env, 17)
+    signs = torch.where(torch.rand(batch["action"].shape) < 0.5, -1.0, 1.0)
+    monkeypatch.setattr(torch, "randn_like", lambda t, **kw: signs.clone())
+    seen, vmapped = [], loss._vmap_qvalue_network00
+
+    def recording(td, params):  # TD3Loss scores every (s, a) through this vmapped call
+        seen.append(td["action"][0].clone())
+        return vmapped(td, params)
+
+    loss._vmap_qvalue_network00 = recording
+    _, meta = loss.value_loss(batch)
+    nxt = batch["next"]
+    mu = _target_actor(loss, nxt["observation"]).detach()
+    want = (mu + noise_clip * signs).clamp(-1.0, 1.0)
+    torch.testing.assert_close(seen[0], want)  # the first Q call scores the next actions
+    assert ((seen[0] - mu).abs() <= noise_clip + 1e-6).all()
+    q_next = torch.min(*[_target_q(loss, i, nxt["observation"], want) for i in range(2)])
+    not_term = 1 - nxt["terminated"].float().squeeze(-1)
+    y = nxt["reward"].squeeze(-1) + GAMMA * not_term * q_next
+    torch.testing.assert_close(meta["target_value"], y.detach())
+
+
+def _obs(env, n: int, scale: float = 1.0) -> TensorDict:
+    o = env.observation_spec["observation"].shape[-1]
+    return TensorDict({"observation": scale * torch.randn(n, o)}, [n])
+
+
+def test_exploration_noise_only_in_random_mode(env):
+    algo = make_algo(env, exploration_noise=0.1)
+    td = _obs(env, 4000)
+    with torch.no_grad():
+        clean = algo.actor(td.clone())["action"]
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            deterministic = algo.policy(td.clone())["action"]
+        with set_exploration_type(ExplorationType.RANDOM):
+            noisy = algo.policy(td.clone())["action"]
+    torch.testing.assert_close(deterministic, clean)
+    assert (noisy - clean).std().item() == pytest.approx(0.1, rel=0.05)  # 0.1 x half range 1
+    assert noisy.abs().max() <= 1.0
+
+
+@pytest.mark.parametrize("max_val", [1.0, 0.3])
+def test_actions_bounded_by_max_val(env, max_val):
+    algo = make_algo(env, max_val=max_val)
+    with torch.no_grad():
+        actions = algo.actor(_obs(env, 1000, scale=1e3))["action"]
+    assert actions.abs().max() <= max_val + 1e-6
+    assert actions.abs().max() > 0.99 * max_val  # saturated inputs reach the bound
+
+
+def test_rejects_bad_policy_delay_and_max_val(env):
+    with pytest.raises(ValueError, match="policy_delay"):
+        make_algo(env, policy_delay=0)
+    with pytest.raises(ValueError, match="max_val"):
+        make_algo(env, max_val=1.5)
