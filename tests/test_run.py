@@ -19,9 +19,20 @@ def rows(run_dir):
         return [{k: v for k, v in r.items() if k not in TIMING} for r in csv.DictReader(f)]
 
 
+def _tensors(tree):
+    if isinstance(tree, torch.Tensor):
+        yield tree.flatten().float()
+    elif isinstance(tree, dict):
+        for key in sorted(tree, key=str):
+            yield from _tensors(tree[key])
+    elif isinstance(tree, (list, tuple)):
+        for item in tree:
+            yield from _tensors(item)
+
+
 def flat_params(run_dir):
-    state = ckpt.load(run_dir / "ckpt" / ckpt.LAST)["algo"]["loss"]
-    return torch.cat([v.flatten().float() for k, v in sorted(state.items())])
+    """Every tensor of the algorithm's state: networks, targets, temperature, optimiser."""
+    return torch.cat(list(_tensors(ckpt.load(run_dir / "ckpt" / ckpt.LAST)["algo"])))
 
 
 @pytest.mark.parametrize("env", ["reacher", "ant"])
