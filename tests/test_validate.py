@@ -40,3 +40,19 @@ def test_bad_value_stops_before_any_work(tmp_path):
 
 def test_defaults_are_valid():
     validate(make_cfg(tiny=False))
+
+
+@pytest.mark.parametrize(
+    "algo,override,named",
+    [
+        ("td3", "algo.policy_delay=0", "algo.policy_delay=0"),
+        ("td3", "algo.max_val=1.5", "algo.max_val=1.5"),
+        ("td3", "algo.noise_clip=-0.1", "algo.noise_clip=-0.1"),
+        ("sac_v", "algo.reward_scale=0", "algo.reward_scale=0"),
+        ("sac", "algo.impl=jax", "algo.impl='jax'"),
+    ],
+)
+def test_bad_algo_value_is_named(algo, override, named):
+    with pytest.raises(ConfigError) as err:
+        validate(make_cfg(f"algo={algo}", override))
+    assert named in str(err.value)

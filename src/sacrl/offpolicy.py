@@ -18,6 +18,19 @@ from sacrl.envs import snapshot
 from sacrl.evaluate import evaluate
 
 
+# What the algorithms read from a transition; the rest of the collector's output stays out
+# of the replay buffer (smaller storage, cheaper sampling).
+STORED_KEYS = (
+    "observation",
+    "action",
+    ("next", "observation"),
+    ("next", "reward"),
+    ("next", "terminated"),
+    ("next", "truncated"),
+    ("next", "done"),
+)
+
+
 @dataclass
 class Counters:
     frames: int = 0
@@ -111,7 +124,7 @@ class OffPolicyLoop:
 
     def _store(self, batch) -> None:
         flat = batch.reshape(-1)
-        self.buffer.extend(flat)
+        self.buffer.extend(flat.select(*STORED_KEYS))
         self.acc.add_episodes(flat)
         self.counters.frames += flat.numel()
         self.counters.episodes += int(flat["next", "done"].sum())
@@ -123,8 +136,12 @@ class OffPolicyLoop:
         self.counters.update_credit += self.s.utd_ratio * self.s.frames_per_batch
         n = int(self.counters.update_credit)
         self.counters.update_credit -= n
-        for _ in range(n):
-            self.acc.add_update(self.algo.update(self.buffer.sample()))
+        if n == 0:
+            return
+        # One draw of n batches: one gather instead of n (same distribution, fewer calls).
+        batches = self.buffer.sample(n * self.s.batch_size).split(self.s.batch_size)
+        for batch in batches:
+            self.acc.add_update(self.algo.update(batch))
         self.counters.updates += n
 
     def _hooks(self, before: int) -> None:

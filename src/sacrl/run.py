@@ -113,6 +113,7 @@ def build_loop(cfg: DictConfig, run_dir: Path, sink, frames_done: int = 0) -> Of
         exploration_type=ExplorationType.RANDOM,
         device=device,
         storing_device="cpu",
+        auto_register_policy_transforms=False,  # our policies need no env transform
     )
     return OffPolicyLoop(
         make_schedule(cfg),

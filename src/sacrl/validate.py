@@ -12,7 +12,11 @@ from sacrl.errors import ConfigError
 
 _POSITIVE = ("total_frames", "frames_per_batch", "batch_size", "buffer_size", "eval_episodes")
 _NON_NEGATIVE = ("init_random_frames", "eval_every", "ckpt_every", "log_every", "utd_ratio")
-_ALGO_POSITIVE = ("lr", "actor_lr", "critic_lr", "alpha_lr", "value_lr", "alpha_init")
+_ALGO_POSITIVE = (
+    "lr", "actor_lr", "critic_lr", "alpha_lr", "value_lr", "alpha_init", "alpha", "reward_scale",
+    "policy_delay",
+)
+_ALGO_NON_NEGATIVE = ("policy_noise", "noise_clip", "exploration_noise")
 
 
 def _check(ok: bool, key: str, value: Any, rule: str) -> None:
@@ -47,7 +51,9 @@ def validate(cfg: DictConfig) -> None:
     _numbers(cfg, _POSITIVE, "", lambda v: v > 0, "it must be > 0")
     _numbers(cfg, _NON_NEGATIVE, "", lambda v: v >= 0, "it must be >= 0")
     _numbers(cfg.algo, _ALGO_POSITIVE, "algo.", lambda v: v > 0, "it must be > 0")
+    _numbers(cfg.algo, _ALGO_NON_NEGATIVE, "algo.", lambda v: v >= 0, "it must be >= 0")
     _numbers(cfg.algo, ("gamma",), "algo.", lambda v: 0 < v <= 1, "it must be in (0, 1]")
+    _numbers(cfg.algo, ("max_val",), "algo.", lambda v: 0 < v <= 1, "it must be in (0, 1]")
     _numbers(cfg.algo, ("tau",), "algo.", lambda v: 0 < v <= 1, "it must be in (0, 1]")
     _check(
         cfg.batch_size <= cfg.buffer_size,
