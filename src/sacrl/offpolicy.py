@@ -17,7 +17,6 @@ from sacrl import checkpoint as ckpt
 from sacrl.envs import snapshot
 from sacrl.evaluate import evaluate
 
-
 # What the algorithms read from a transition; the rest of the collector's output stays out
 # of the replay buffer (smaller storage, cheaper sampling).
 STORED_KEYS = (

@@ -114,6 +114,7 @@ def build_loop(cfg: DictConfig, run_dir: Path, sink, frames_done: int = 0) -> Of
         device=device,
         storing_device="cpu",
         auto_register_policy_transforms=False,  # our policies need no env transform
+        track_traj_ids=False,  # unused, and about 0.4 ms a frame
     )
     return OffPolicyLoop(
         make_schedule(cfg),

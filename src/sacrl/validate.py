@@ -13,7 +13,14 @@ from sacrl.errors import ConfigError
 _POSITIVE = ("total_frames", "frames_per_batch", "batch_size", "buffer_size", "eval_episodes")
 _NON_NEGATIVE = ("init_random_frames", "eval_every", "ckpt_every", "log_every", "utd_ratio")
 _ALGO_POSITIVE = (
-    "lr", "actor_lr", "critic_lr", "alpha_lr", "value_lr", "alpha_init", "alpha", "reward_scale",
+    "lr",
+    "actor_lr",
+    "critic_lr",
+    "alpha_lr",
+    "value_lr",
+    "alpha_init",
+    "alpha",
+    "reward_scale",
     "policy_delay",
 )
 _ALGO_NON_NEGATIVE = ("policy_noise", "noise_clip", "exploration_noise")

@@ -152,7 +152,7 @@ def test_implementations_agree_step_by_step(env):
     torch.manual_seed(0)
     fused = make_sac(env, impl="fused", hidden_sizes=(32, 32))
     ref = make_sac(env, impl="torchrl", hidden_sizes=(32, 32))
-    ref.policy.load_state_dict(fused.policy.state_dict())
+    ref.policy.module[0].module.load_state_dict(fused.actor_net.state_dict())
     for i in range(2):
         for j, (w, b) in enumerate(fused.q.layers()):
             for params in (ref.loss.qvalue_network_params, ref.loss.target_qvalue_network_params):
@@ -167,3 +167,21 @@ def test_implementations_agree_step_by_step(env):
         b = ref.update(batch.clone())
         for key in ("loss_qvalue", "loss_actor", "loss_alpha", "alpha"):
             torch.testing.assert_close(a[key], b[key], rtol=1e-4, atol=1e-5)
+
+
+def test_acting_policy_samples_the_squashed_gaussian(env):
+    """The collector's policy: tanh(mu + sigma eps) when exploring, tanh(mu) in evaluation."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    algo = make_sac(env, impl="fused", hidden_sizes=(32, 32))
+    td = env.reset()
+    loc, scale = algo.actor_net(td["observation"])
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        torch.testing.assert_close(algo.policy(td.clone())["action"], torch.tanh(loc))
+    torch.manual_seed(5)
+    eps = torch.randn_like(loc)
+    torch.manual_seed(5)
+    with set_exploration_type(ExplorationType.RANDOM):
+        action = algo.policy(td.clone())["action"]
+    torch.testing.assert_close(action, torch.tanh(loc + scale * eps))
+    assert not torch.allclose(action, torch.tanh(loc))

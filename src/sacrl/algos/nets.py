@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
-from tensordict.nn import TensorDictModule, TensorDictSequential
+from tensordict.nn import InteractionType, TensorDictModule, TensorDictSequential
+from tensordict.nn import interaction_type as exploration_type
 from torch import nn
 from torchrl.modules import (
     MLP,
@@ -45,9 +46,14 @@ def act_dim(env) -> int:
     return env.action_spec.shape[-1]
 
 
+def gaussian_head_net(env, hidden: Sequence[int], device) -> nn.Sequential:
+    """obs -> (loc, scale): an MLP and the clamped log-std head."""
+    return nn.Sequential(mlp(obs_dim(env), 2 * act_dim(env), hidden, device), ClampedGaussianHead())
+
+
 def tanh_gaussian_actor(env, hidden: Sequence[int], device) -> ProbabilisticActor:
     """Tanh-squashed Gaussian policy mapped onto the env's action bounds."""
-    net = nn.Sequential(mlp(obs_dim(env), 2 * act_dim(env), hidden, device), ClampedGaussianHead())
+    net = gaussian_head_net(env, hidden, device)
     module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
     spec = env.action_spec
     return ProbabilisticActor(
@@ -118,3 +124,29 @@ def gaussian_exploration(actor, env, sigma: float, device) -> TensorDictSequenti
 def _bounds(env, device) -> tuple[torch.Tensor, torch.Tensor]:
     space = env.action_spec.space
     return space.low.to(device).float(), space.high.to(device).float()
+
+
+class _SquashedGaussianAct(nn.Module):
+    """obs -> action on the bounds: tanh(mu + sigma eps) when exploring, tanh(mu) otherwise."""
+
+    def __init__(self, net: nn.Module, low: torch.Tensor, high: torch.Tensor):
+        super().__init__()
+        self.net = net
+        self.register_buffer("low", low)
+        self.register_buffer("half_range", (high - low) / 2)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        loc, scale = self.net(observation)
+        if exploration_type() == InteractionType.RANDOM:
+            loc = loc + scale * torch.randn_like(loc)
+        return self.low + self.half_range * (torch.tanh(loc) + 1)
+
+
+def squashed_gaussian_policy(net: nn.Module, env, device) -> TensorDictModule:
+    """The acting half of a tanh-Gaussian actor, without building a distribution each step
+    (the collector calls it once per frame; TorchRL's ``ProbabilisticActor`` costs about
+    1 ms a call there). Samples the same law as ``tanh_gaussian_actor``."""
+    low, high = _bounds(env, device)
+    return TensorDictModule(
+        _SquashedGaussianAct(net, low, high), in_keys=["observation"], out_keys=["action"]
+    )

@@ -23,7 +23,8 @@ HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
 
 
 class FusedSAC:
-    """SAC with learned (or fixed) temperature; ``policy`` is a TorchRL ``ProbabilisticActor``."""
+    """SAC with learned (or fixed) temperature; ``policy`` samples without a distribution
+    object (``nets.squashed_gaussian_policy``), which the collector calls every frame."""
 
     def __init__(
         self,
@@ -44,8 +45,8 @@ class FusedSAC:
     ):
         self.device = torch.device(device)
         self.gamma, self.tau = gamma, tau
-        self.policy = nets.tanh_gaussian_actor(env, hidden_sizes, self.device)
-        self.actor_net = self.policy.module[0].module  # MLP -> (loc, scale)
+        self.actor_net = nets.gaussian_head_net(env, hidden_sizes, self.device)
+        self.policy = nets.squashed_gaussian_policy(self.actor_net, env, self.device)
         o, a = nets.obs_dim(env), nets.act_dim(env)
         self.q = StackedMLP(2, o + a, 1, hidden_sizes, device=self.device)
         self.q_target = StackedMLP(2, o + a, 1, hidden_sizes, device=self.device)
@@ -63,7 +64,7 @@ class FusedSAC:
         ]
         if learn_alpha:
             groups.append({"params": [self.log_alpha], "lr": alpha_lr or lr})
-        self.optimizer = torch.optim.Adam(groups, lr=lr, foreach=True)
+        self.optimizer = torch.optim.Adam(groups, lr=lr, fused=True)
         self._step = torch.compile(self._update_tensors) if compile else self._update_tensors
 
     def sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
