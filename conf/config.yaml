@@ -21,8 +21,15 @@ eval_every: 2500           # deterministic evaluation (also a row)
 eval_episodes: 10
 ckpt_every: 10000          # ckpt/last.pt (also written at the end and on Ctrl-C/SIGTERM)
 
+env_workers: 1             # training env copies: 1 = in this process; N > 1 = a TorchRL
+                           # ParallelEnv of N worker processes (frames_per_batch % N == 0;
+                           # resume then starts new episodes instead of continuing them)
+
 progress: auto             # progress bar: auto (only on a terminal) | true | false
 resume: null               # a run folder to continue: python -m sacrl resume=outputs/...
+init_from: null            # a run folder or checkpoint whose algo state (networks, temperature,
+                           # optimisers) a NEW run starts from, with a fresh buffer and counters;
+                           # ignored when resuming (resume wins)
 
 hydra:
   run:

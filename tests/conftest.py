@@ -39,3 +39,11 @@ def make_cfg(*overrides: str, tiny: bool = True):
 @pytest.fixture
 def cfg_factory():
     return make_cfg
+
+
+def metrics_rows(run_dir) -> list[dict[str, str]]:
+    """metrics.csv as a list of rows (strings; empty = not logged on that row)."""
+    import csv
+
+    with open(run_dir / "metrics.csv", newline="") as f:
+        return list(csv.DictReader(f))

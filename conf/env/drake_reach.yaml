@@ -17,3 +17,7 @@ kwargs:
   workspace_high: [0.7, 0.3, 0.6]
   respect_velocity_limits: true
 max_episode_steps: 75
+# Step infos logged per episode: eval/is_success = success rate, eval/distance = final distance.
+info_keys:
+  is_success: last
+  distance: last

@@ -26,3 +26,8 @@ kwargs:
   include_cfrc_ext_in_observation: false
   reset_noise_scale: 0.1
 max_episode_steps: null
+# Step infos logged per episode: eval/stair_step = mean highest step reached (and
+# eval/stair_step_max the best episode), eval/reached_target = success rate.
+info_keys:
+  stair_step: max
+  reached_target: max

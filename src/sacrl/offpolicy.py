@@ -1,8 +1,9 @@
 """The one off-policy loop shared by sac, sac_v and td3.
 
 collector -> replay buffer -> ``algo.update`` (loss, optimiser, targets) -> hooks by frame
-count (log, evaluate, checkpoint). Everything the loop owns is in ``state_dict`` so a run
-resumes exactly where it stopped.
+count (log, evaluate, checkpoint) and env switches (``schedules.py``: due at a frame or
+episode count, with an evaluation right before and right after). Everything the loop owns is
+in ``state_dict`` so a run resumes exactly where it stopped.
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ from pathlib import Path
 import torch
 
 from sacrl import checkpoint as ckpt
-from sacrl.envs import snapshot
-from sacrl.evaluate import evaluate
+from sacrl import envs
+from sacrl.evaluate import EpisodeInfo, evaluate
 
 # What the algorithms read from a transition; the rest of the collector's output stays out
 # of the replay buffer (smaller storage, cheaper sampling).
@@ -53,6 +54,7 @@ class Schedule:
     eval_episodes: int
     eval_seed: int
     ckpt_every: int
+    info_keys: dict[str, str] = field(default_factory=dict)  # env info -> episode reduction
 
 
 def crossed(period: int, before: int, after: int) -> bool:
@@ -87,7 +89,9 @@ class Accumulator:
 
 
 class OffPolicyLoop:
-    def __init__(self, schedule, algo, collector, buffer, train_env, eval_env, sink, ckpt_dir):
+    def __init__(
+        self, schedule, algo, collector, buffer, train_env, eval_env, sink, ckpt_dir, switches=()
+    ):
         self.s = schedule
         self.algo = algo
         self.collector = collector
@@ -98,6 +102,8 @@ class OffPolicyLoop:
         self.ckpt_dir = Path(ckpt_dir)
         self.counters = Counters()
         self.acc = Accumulator()
+        self.info = EpisodeInfo(schedule.info_keys)  # train/<key>: per-episode env infos
+        self.switches = list(switches)  # EnvSwitch hooks (schedules.py)
         self.best_return = -float("inf")
         self.stop_requested = lambda: False
 
@@ -125,6 +131,7 @@ class OffPolicyLoop:
         flat = batch.reshape(-1)
         self.buffer.extend(flat.select(*STORED_KEYS))
         self.acc.add_episodes(flat)
+        self.info.add(batch)
         self.counters.frames += flat.numel()
         self.counters.episodes += int(flat["next", "done"].sum())
 
@@ -145,21 +152,33 @@ class OffPolicyLoop:
 
     def _hooks(self, before: int) -> None:
         after = self.counters.frames
-        do_eval = crossed(self.s.eval_every, before, after)
-        eval_return = None
+        due = [sw for sw in self.switches if sw.due(after, self.counters.episodes)]
+        do_eval = crossed(self.s.eval_every, before, after) or bool(due)
+        row = None
         if do_eval or crossed(self.s.log_every, before, after):
-            row = {**asdict(self.counters), **self.acc.flush()}
-            row.pop("update_credit")
-            if do_eval:
-                row.update(self.evaluate())
-                eval_return = row["eval/return_mean"]
-            self.sink.row(row)
-        self.sink.progress(after - before, eval_return)
+            row = self._log_row(do_eval)  # with a switch due: the evaluation right before it
+        for switch in due:
+            switch.apply()
+            row = self._log_row(evaluate=True)  # right after it, at the same frame count
+        self.sink.progress(after - before, row.get("eval/return_mean") if row else None)
         if crossed(self.s.ckpt_every, before, after):
             self.save(ckpt.LAST)
 
+    def _log_row(self, evaluate: bool) -> dict:
+        """One row of metrics: counters, training means since the last row, switch columns
+        (e.g. ``working_legs``) and, with ``evaluate``, the evaluation."""
+        row = {**asdict(self.counters), **self.acc.flush(), **self.info.flush("train")}
+        row.pop("update_credit")
+        for switch in self.switches:
+            row.update(switch.columns())
+        if evaluate:
+            row.update(self.evaluate())
+        self.sink.row(row)
+        return row
+
     def evaluate(self) -> dict[str, float]:
-        stats = evaluate(self.eval_env, self.algo.policy, self.s.eval_episodes, self.s.eval_seed)
+        s = self.s
+        stats = evaluate(self.eval_env, self.algo.policy, s.eval_episodes, s.eval_seed, s.info_keys)
         if stats["eval/return_mean"] > self.best_return:
             self.best_return = stats["eval/return_mean"]
             ckpt.save_atomic(
@@ -179,8 +198,10 @@ class OffPolicyLoop:
             },
             "best_return": self.best_return,
             "buffer": ckpt.buffer_state(self.buffer),
-            "env": snapshot.snapshot(self.train_env),
+            "env": envs.capture(self.train_env),
             "carrier": self.collector._carrier.clone(),  # the collector's current step
+            "switches": [sw.state_dict() for sw in self.switches],
+            "info": self.info.state_dict(),
             "rng": ckpt.rng_state(),
         }
 
@@ -190,9 +211,13 @@ class OffPolicyLoop:
         self.acc = Accumulator(**state["acc"])
         self.best_return = state["best_return"]
         ckpt.load_buffer_state(self.buffer, state["buffer"])
-        if state["env"] is not None:
-            snapshot.restore(self.train_env, state["env"])
+        restored = envs.restore(self.train_env, state["env"])
+        if restored:  # else (worker processes) the collector starts new episodes
             self.collector._carrier.update(state["carrier"])
+        for switch, switch_state in zip(self.switches, state.get("switches", []), strict=False):
+            switch.load_state_dict(switch_state)  # after the env: both envs get the switch
+        if "info" in state:
+            self.info.load_state_dict(state["info"], open_episodes=restored)
         ckpt.set_rng_state(state["rng"])
 
     def save(self, name: str) -> None:

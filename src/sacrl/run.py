@@ -9,6 +9,8 @@ from __future__ import annotations
 import logging
 import os
 import random
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -20,11 +22,13 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType
 
 from sacrl import checkpoint as ckpt
-from sacrl.envs import make_env
+from sacrl.envs import make_env, make_train_env
+from sacrl.errors import ConfigError
 from sacrl.loggers import make_loggers
 from sacrl.metrics import MetricsFile
 from sacrl.offpolicy import OffPolicyLoop, Schedule
 from sacrl.progress import Progress
+from sacrl.schedules import make_switches, start_config
 from sacrl.signals import GracefulStop
 from sacrl.validate import validate
 
@@ -90,6 +94,7 @@ def make_schedule(cfg: DictConfig) -> Schedule:
         eval_episodes=cfg.eval_episodes,
         eval_seed=cfg.seed + EVAL_SEED_OFFSET,
         ckpt_every=cfg.ckpt_every,
+        info_keys=dict(cfg.env.get("info_keys") or {}),
     )
 
 
@@ -101,9 +106,11 @@ def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
 
 def build_loop(cfg: DictConfig, run_dir: Path, sink, frames_done: int = 0) -> OffPolicyLoop:
     device = torch.device(cfg.device)
-    train_env = make_env(cfg.env, seed=cfg.seed, device="cpu")
-    eval_env = make_env(cfg.env, seed=cfg.seed + EVAL_SEED_OFFSET, device="cpu")
-    algo = instantiate(cfg.algo, _convert_="all")(train_env, device=device)
+    env_cfg = start_config(cfg.env)  # every leg working until a scheduled switch
+    train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.get("env_workers", 1))
+    eval_env = make_env(env_cfg, seed=cfg.seed + EVAL_SEED_OFFSET, device="cpu")
+    # Shapes from the unbatched eval env: a ParallelEnv's specs lead with the worker dim.
+    algo = instantiate(cfg.algo, _convert_="all")(eval_env, device=device)
     collector = Collector(
         train_env,
         algo.policy,
@@ -125,11 +132,63 @@ def build_loop(cfg: DictConfig, run_dir: Path, sink, frames_done: int = 0) -> Of
         eval_env,
         sink,
         run_dir / "ckpt",
+        switches=make_switches(cfg.env, [train_env, eval_env]),
     )
 
 
-def train(cfg: DictConfig, run_dir: str | Path) -> dict:
-    """Run (or resume, when ``run_dir`` holds a checkpoint) the job; returns a summary."""
+def init_from(algo, path: str | Path) -> Path:
+    """Start ``algo`` from another run's algorithm state (issue 4: train 4 legs, go on with 3).
+
+    All of ``ckpt["algo"]`` is loaded: networks, targets, temperature and the optimisers'
+    moments, as if that run's training simply went on (the mid-run leg switch keeps them
+    too; and the Algo interface has no per-part state to leave the optimisers out without
+    per-algorithm code). Buffer, counters, env and RNG stay fresh.
+    """
+    try:
+        file = ckpt.find_checkpoint(path)
+        state = ckpt.load(file)
+    except (FileNotFoundError, OSError, RuntimeError) as err:
+        raise ConfigError(f"init_from={str(path)!r} is invalid: {err}") from None
+    if not isinstance(state, dict) or "algo" not in state:
+        raise ConfigError(f"init_from={str(path)!r} is invalid: {file} holds no algo state")
+    try:
+        algo.load_state_dict(state["algo"])
+    except (RuntimeError, KeyError, ValueError, TypeError) as err:
+        raise ConfigError(
+            f"init_from={str(path)!r} is invalid: its algo state does not fit this run's "
+            f"algorithm and env (another algo, network sizes or env shapes?): {_reason(err)}"
+        ) from None
+    return file
+
+
+def _reason(err: Exception) -> str:
+    """The telling line of a load_state_dict error (torch lists every mismatch)."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    telling = [line for line in lines if "size mismatch" in line or "key" in line.lower()]
+    return f"{type(err).__name__}: {(telling or lines or [''])[0]}"[:300]
+
+
+def start_loop(cfg: DictConfig, run_dir: Path, sink, state: dict | None) -> OffPolicyLoop:
+    """The loop, resumed from ``state`` (a checkpoint of this run folder) or, when there is
+    none, started from ``cfg.init_from``'s networks: resume wins."""
+    frames_done = state["counters"]["frames"] if state else 0
+    loop = build_loop(cfg, run_dir, sink, frames_done)
+    try:
+        if state is not None:
+            loop.load_state_dict(state)
+            log.info("resumed %s at frame %d", run_dir, frames_done)
+        elif cfg.get("init_from"):
+            log.info("networks from %s", init_from(loop.algo, cfg.init_from))
+    except BaseException:
+        loop.collector.shutdown()
+        raise
+    return loop
+
+
+@contextmanager
+def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
+    """The loop of ``run_dir`` (new, or resumed from its checkpoint), ready to ``run()``;
+    its envs (worker processes too) and metrics file are closed on exit."""
     validate(cfg)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -139,22 +198,25 @@ def train(cfg: DictConfig, run_dir: str | Path) -> dict:
     seed_everything(cfg.seed)
     last = run_dir / "ckpt" / ckpt.LAST
     state = ckpt.load(last) if last.exists() else None
-    frames_done = state["counters"]["frames"] if state else 0
-    sink = Sink(run_dir, cfg, frames_done)
+    sink = Sink(run_dir, cfg, state["counters"]["frames"] if state else 0)
     try:
-        loop = build_loop(cfg, run_dir, sink, frames_done)
-        if state is not None:
-            loop.load_state_dict(state)
-            log.info("resumed %s at frame %d", run_dir, frames_done)
-        with GracefulStop() as stop:
-            loop.stop_requested = stop.requested
-            status = loop.run()
-        loop.collector.shutdown()
+        loop = start_loop(cfg, run_dir, sink, state)
+        try:
+            yield loop
+        finally:
+            loop.collector.shutdown()
     finally:
         sink.close()
+
+
+def train(cfg: DictConfig, run_dir: str | Path) -> dict:
+    """Run (or resume, when ``run_dir`` holds a checkpoint) the job; returns a summary."""
+    with opened_run(cfg, run_dir) as loop, GracefulStop() as stop:
+        loop.stop_requested = stop.requested
+        status = loop.run()
     return {
         "status": status,
         "frames": loop.counters.frames,
-        "last_eval": sink.last_eval,
+        "last_eval": loop.sink.last_eval,
         "run_dir": str(run_dir),
     }

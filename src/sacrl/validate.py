@@ -8,7 +8,9 @@ from typing import Any
 import torch
 from omegaconf import DictConfig
 
+from sacrl.envs.ant import validate_legs
 from sacrl.errors import ConfigError
+from sacrl.evaluate import REDUCTIONS
 
 _POSITIVE = ("total_frames", "frames_per_batch", "batch_size", "buffer_size", "eval_episodes")
 _NON_NEGATIVE = ("init_random_frames", "eval_every", "ckpt_every", "log_every", "utd_ratio")
@@ -53,6 +55,38 @@ def check_device(device: str) -> torch.device:
     return dev
 
 
+def _positive_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value > 0
+
+
+def validate_env(cfg: DictConfig) -> None:
+    """Worker count, the leg-disable schedule and the logged env infos (issue 4)."""
+    workers = cfg.get("env_workers", 1)
+    _check(_positive_int(workers), "env_workers", workers, "it must be an integer >= 1")
+    _check(
+        cfg.frames_per_batch % workers == 0,
+        "frames_per_batch",
+        cfg.frames_per_batch,
+        f"not a multiple of env_workers={workers} (each worker steps frames_per_batch / N)",
+    )
+    at = cfg.env.get("disable_at") or {}
+    for key in ("frames", "episodes"):
+        value = at.get(key)
+        ok = value is None or _positive_int(value)
+        _check(ok, f"env.disable_at.{key}", value, "it must be null or an integer > 0")
+    both = at.get("frames") is not None and at.get("episodes") is not None
+    _check(not both, "env.disable_at", dict(at), "set frames or episodes, not both")
+    if "disabled_legs" in (cfg.env.get("kwargs") or {}):
+        try:
+            validate_legs(cfg.env.kwargs.disabled_legs)
+        except ValueError as err:
+            raise ConfigError(f"env.kwargs.{err}") from None
+    for key, how in (cfg.env.get("info_keys") or {}).items():
+        _check(how in REDUCTIONS, f"env.info_keys.{key}", how, f"use one of {list(REDUCTIONS)}")
+    init = cfg.get("init_from")
+    _check(init is None or isinstance(init, str), "init_from", init, "a run folder or .pt file")
+
+
 def validate(cfg: DictConfig) -> None:
     """Raise ConfigError on the first impossible value."""
     _numbers(cfg, _POSITIVE, "", lambda v: v > 0, "it must be > 0")
@@ -78,3 +112,4 @@ def validate(cfg: DictConfig) -> None:
     impl = cfg.algo.get("impl")
     _check(impl in (None, "fused", "torchrl"), "algo.impl", impl, "use fused or torchrl")
     check_device(str(cfg.device))
+    validate_env(cfg)

@@ -1,0 +1,150 @@
+"""Learning curves on Reacher-v5: sacrl's sac, sac_v, td3 against Stable-Baselines3 SAC/TD3.
+
+Matching settings: 256-256 (TD3 400-300), batch 256, lr 3e-4 (TD3 1e-3), one update per
+frame, the same 1,000 uniform-random warm-up frames, deterministic evaluation every 5,000
+frames over 10 episodes on a separate env. Each (tool, algo, seed) is one subprocess with
+one torch thread; finished curves are kept under bench/results/learning/ and skipped on the
+next call, so the grid can be filled over several sessions. ``--summary`` writes the table.
+
+    python bench/learning.py --jobs 2                # run what is missing, then summarise
+    python bench/learning.py --summary               # the table from what is there
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+RESULTS = Path(__file__).parent / "results"
+CURVES = RESULTS / "learning"
+FRAMES, EVERY, EPISODES, WARMUP = 50_000, 5_000, 10, 1_000
+RUNS = [("sacrl", "sac"), ("sacrl", "sac_v"), ("sacrl", "td3"), ("sb3", "sac"), ("sb3", "td3")]
+POINTS = (10_000, 25_000, 50_000)
+
+
+def sb3_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
+    import gymnasium as gym
+    import numpy as np
+    from stable_baselines3 import SAC, TD3
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    eval_env = gym.make("Reacher-v5")
+    eval_env.reset(seed=seed + 10_000)
+    curve = []
+
+    class Evaluate(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps % EVERY == 0:
+                mean, _ = evaluate_policy(self.model, eval_env, EPISODES, deterministic=True)
+                curve.append((self.num_timesteps, float(mean)))
+            return True
+
+    env = gym.make("Reacher-v5")
+    if algo == "sac":
+        model = SAC("MlpPolicy", env, learning_starts=WARMUP, batch_size=256, seed=seed,
+                    policy_kwargs={"net_arch": [256, 256]}, device="cpu")
+    else:
+        noise = NormalActionNoise(np.zeros(2), 0.1 * np.ones(2))
+        model = TD3("MlpPolicy", env, learning_starts=WARMUP, batch_size=256, seed=seed,
+                    learning_rate=1e-3, action_noise=noise, device="cpu",
+                    policy_kwargs={"net_arch": [400, 300]})
+    model.learn(total_timesteps=frames, callback=Evaluate())
+    return curve
+
+
+def sacrl_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
+    import csv
+    import tempfile
+
+    from hydra import compose, initialize_config_dir
+
+    from sacrl.app import config_dir
+    from sacrl.run import train
+
+    overrides = [f"algo={algo}", "env=reacher", f"seed={seed}", "threads=1", "progress=false",
+                 f"total_frames={frames}", f"init_random_frames={WARMUP}", "batch_size=256",
+                 f"eval_every={EVERY}", f"eval_episodes={EPISODES}", "ckpt_every=0"]
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    with tempfile.TemporaryDirectory() as run_dir:
+        train(cfg, run_dir)
+        with open(Path(run_dir) / "metrics.csv") as f:
+            rows = [r for r in csv.DictReader(f) if r["eval/return_mean"]]
+    return [(int(r["frames"]), float(r["eval/return_mean"])) for r in rows]
+
+
+def child(tool: str, algo: str, seed: int, frames: int) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    start = time.perf_counter()
+    curve = (sb3_curve if tool == "sb3" else sacrl_curve)(algo, seed, frames)
+    out = {"tool": tool, "algo": algo, "seed": seed, "frames": frames, "curve": curve,
+           "wall_s": time.perf_counter() - start}
+    CURVES.mkdir(parents=True, exist_ok=True)
+    (CURVES / f"{tool}_{algo}_{seed}.json").write_text(json.dumps(out))
+
+
+def launch(job: tuple[str, str, int], frames: int) -> str:
+    tool, algo, seed = job
+    cmd = [sys.executable, __file__, "--child", tool, algo, str(seed), "--frames", str(frames)]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    status = "ok" if proc.returncode == 0 else f"failed: {proc.stderr[-2000:]}"
+    print(f"{tool} {algo} seed {seed}: {status}", flush=True)
+    return status
+
+
+def summary() -> str:
+    runs = [json.loads(p.read_text()) for p in sorted(CURVES.glob("*.json"))]
+    lines = ["# Learning on Reacher-v5", "",
+             "`python bench/learning.py --jobs 2` (one torch thread per run, two runs at a "
+             "time on 2 cores; wall time per run includes evaluation)", "",
+             "| tool | algo | seeds | " + " | ".join(f"{p // 1000}k" for p in POINTS)
+             + " | wall s (median) |", "|---" * (4 + len(POINTS)) + "|"]
+    for tool, algo in RUNS:
+        mine = [r for r in runs if r["tool"] == tool and r["algo"] == algo]
+        if not mine:
+            continue
+        cells = []
+        for point in POINTS:
+            vals = [dict(map(tuple, r["curve"])).get(point) for r in mine]
+            vals = [v for v in vals if v is not None]
+            sd = statistics.pstdev(vals) if len(vals) > 1 else 0.0
+            cells.append(f"{statistics.mean(vals):.2f} +- {sd:.2f}" if vals else "-")
+        wall = statistics.median(r["wall_s"] for r in mine)
+        lines.append(f"| {tool} | {algo} | {len(mine)} | " + " | ".join(cells)
+                     + f" | {wall:.0f} |")
+    text = "\n".join(lines) + "\n"
+    (RESULTS / "learning.md").write_text(text)
+    return text
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--child", nargs=3, metavar=("TOOL", "ALGO", "SEED"))
+    p.add_argument("--frames", type=int, default=FRAMES)
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--summary", action="store_true")
+    args = p.parse_args()
+    if args.child:
+        tool, algo, seed = args.child
+        return child(tool, algo, int(seed), args.frames)
+    if not args.summary:
+        todo = [(t, a, s) for s in args.seeds for t, a in RUNS
+                if not (CURVES / f"{t}_{a}_{s}.json").exists()]
+        with ThreadPoolExecutor(args.jobs) as pool:
+            list(pool.map(lambda job: launch(job, args.frames), todo))
+    print(summary())
+
+
+if __name__ == "__main__":
+    main()
