@@ -49,13 +49,28 @@ def sb3_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
 
     env = gym.make("Reacher-v5")
     if algo == "sac":
-        model = SAC("MlpPolicy", env, learning_starts=WARMUP, batch_size=256, seed=seed,
-                    policy_kwargs={"net_arch": [256, 256]}, device="cpu")
+        model = SAC(
+            "MlpPolicy",
+            env,
+            learning_starts=WARMUP,
+            batch_size=256,
+            seed=seed,
+            policy_kwargs={"net_arch": [256, 256]},
+            device="cpu",
+        )
     else:
         noise = NormalActionNoise(np.zeros(2), 0.1 * np.ones(2))
-        model = TD3("MlpPolicy", env, learning_starts=WARMUP, batch_size=256, seed=seed,
-                    learning_rate=1e-3, action_noise=noise, device="cpu",
-                    policy_kwargs={"net_arch": [400, 300]})
+        model = TD3(
+            "MlpPolicy",
+            env,
+            learning_starts=WARMUP,
+            batch_size=256,
+            seed=seed,
+            learning_rate=1e-3,
+            action_noise=noise,
+            device="cpu",
+            policy_kwargs={"net_arch": [400, 300]},
+        )
     model.learn(total_timesteps=frames, callback=Evaluate())
     return curve
 
@@ -69,9 +84,19 @@ def sacrl_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
     from sacrl.app import config_dir
     from sacrl.run import train
 
-    overrides = [f"algo={algo}", "env=reacher", f"seed={seed}", "threads=1", "progress=false",
-                 f"total_frames={frames}", f"init_random_frames={WARMUP}", "batch_size=256",
-                 f"eval_every={EVERY}", f"eval_episodes={EPISODES}", "ckpt_every=0"]
+    overrides = [
+        f"algo={algo}",
+        "env=reacher",
+        f"seed={seed}",
+        "threads=1",
+        "progress=false",
+        f"total_frames={frames}",
+        f"init_random_frames={WARMUP}",
+        "batch_size=256",
+        f"eval_every={EVERY}",
+        f"eval_episodes={EPISODES}",
+        "ckpt_every=0",
+    ]
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
         cfg = compose("config", overrides=overrides)
     with tempfile.TemporaryDirectory() as run_dir:
@@ -87,8 +112,14 @@ def child(tool: str, algo: str, seed: int, frames: int) -> None:
     torch.set_num_threads(1)
     start = time.perf_counter()
     curve = (sb3_curve if tool == "sb3" else sacrl_curve)(algo, seed, frames)
-    out = {"tool": tool, "algo": algo, "seed": seed, "frames": frames, "curve": curve,
-           "wall_s": time.perf_counter() - start}
+    out = {
+        "tool": tool,
+        "algo": algo,
+        "seed": seed,
+        "frames": frames,
+        "curve": curve,
+        "wall_s": time.perf_counter() - start,
+    }
     CURVES.mkdir(parents=True, exist_ok=True)
     (CURVES / f"{tool}_{algo}_{seed}.json").write_text(json.dumps(out))
 
@@ -104,11 +135,17 @@ def launch(job: tuple[str, str, int], frames: int) -> str:
 
 def summary() -> str:
     runs = [json.loads(p.read_text()) for p in sorted(CURVES.glob("*.json"))]
-    lines = ["# Learning on Reacher-v5", "",
-             "`python bench/learning.py --jobs 2` (one torch thread per run, two runs at a "
-             "time on 2 cores; wall time per run includes evaluation)", "",
-             "| tool | algo | seeds | " + " | ".join(f"{p // 1000}k" for p in POINTS)
-             + " | wall s (median) |", "|---" * (4 + len(POINTS)) + "|"]
+    lines = [
+        "# Learning on Reacher-v5",
+        "",
+        "`python bench/learning.py --jobs 2` (one torch thread per run, two runs at a "
+        "time on 2 cores; wall time per run includes evaluation)",
+        "",
+        "| tool | algo | seeds | "
+        + " | ".join(f"{p // 1000}k" for p in POINTS)
+        + " | wall s (median) |",
+        "|---" * (4 + len(POINTS)) + "|",
+    ]
     for tool, algo in RUNS:
         mine = [r for r in runs if r["tool"] == tool and r["algo"] == algo]
         if not mine:
@@ -120,8 +157,7 @@ def summary() -> str:
             sd = statistics.pstdev(vals) if len(vals) > 1 else 0.0
             cells.append(f"{statistics.mean(vals):.2f} +- {sd:.2f}" if vals else "-")
         wall = statistics.median(r["wall_s"] for r in mine)
-        lines.append(f"| {tool} | {algo} | {len(mine)} | " + " | ".join(cells)
-                     + f" | {wall:.0f} |")
+        lines.append(f"| {tool} | {algo} | {len(mine)} | " + " | ".join(cells) + f" | {wall:.0f} |")
     text = "\n".join(lines) + "\n"
     (RESULTS / "learning.md").write_text(text)
     return text
@@ -139,8 +175,12 @@ def main() -> None:
         tool, algo, seed = args.child
         return child(tool, algo, int(seed), args.frames)
     if not args.summary:
-        todo = [(t, a, s) for s in args.seeds for t, a in RUNS
-                if not (CURVES / f"{t}_{a}_{s}.json").exists()]
+        todo = [
+            (t, a, s)
+            for s in args.seeds
+            for t, a in RUNS
+            if not (CURVES / f"{t}_{a}_{s}.json").exists()
+        ]
         with ThreadPoolExecutor(args.jobs) as pool:
             list(pool.map(lambda job: launch(job, args.frames), todo))
     print(summary())

@@ -39,17 +39,25 @@ def run_sb3(algo: str, env_id: str, warmup: int, frames: int, threads: int) -> f
 
     cls = {"sac": SAC, "td3": TD3}[algo]
     model = cls(
-        "MlpPolicy", gym.make(env_id), batch_size=256, learning_starts=warmup, train_freq=1,
-        gradient_steps=1, buffer_size=1_000_000, policy_kwargs={"net_arch": [256, 256]},
-        device="cpu", seed=0,
+        "MlpPolicy",
+        gym.make(env_id),
+        batch_size=256,
+        learning_starts=warmup,
+        train_freq=1,
+        gradient_steps=1,
+        buffer_size=1_000_000,
+        policy_kwargs={"net_arch": [256, 256]},
+        device="cpu",
+        seed=0,
     )
     clock = Clock()
     model.learn(total_timesteps=warmup + frames, callback=clock)
     return frames / (time.perf_counter() - clock.t0)
 
 
-def run_sacrl(algo: str, env_id: str, warmup: int, frames: int, threads: int,
-              extra: list[str]) -> float:
+def run_sacrl(
+    algo: str, env_id: str, warmup: int, frames: int, threads: int, extra: list[str]
+) -> float:
     import csv
 
     from hydra import compose, initialize_config_dir
@@ -58,10 +66,19 @@ def run_sacrl(algo: str, env_id: str, warmup: int, frames: int, threads: int,
     from sacrl.run import train
 
     overrides = [
-        f"algo={algo}", f"env={SACRL_ENV[env_id]}", f"threads={threads}", "progress=false",
-        f"init_random_frames={warmup}", f"total_frames={warmup + frames}", "batch_size=256",
-        "algo.hidden_sizes=[256,256]", "utd_ratio=1", "eval_every=0", "ckpt_every=0",
-        f"log_every={warmup}", *extra,
+        f"algo={algo}",
+        f"env={SACRL_ENV[env_id]}",
+        f"threads={threads}",
+        "progress=false",
+        f"init_random_frames={warmup}",
+        f"total_frames={warmup + frames}",
+        "batch_size=256",
+        "algo.hidden_sizes=[256,256]",
+        "utd_ratio=1",
+        "eval_every=0",
+        "ckpt_every=0",
+        f"log_every={warmup}",
+        *extra,
     ]
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
         cfg = compose("config", overrides=overrides)
@@ -85,9 +102,24 @@ def one(args) -> None:
 
 
 def measure(tool: str, algo: str, env: str, args) -> float:
-    cmd = [sys.executable, __file__, "--one", tool, "--algos", algo, "--envs", env,
-           "--warmup", str(args.warmup), "--frames", str(args.frames),
-           "--threads", str(args.threads), "--", *args.extra]
+    cmd = [
+        sys.executable,
+        __file__,
+        "--one",
+        tool,
+        "--algos",
+        algo,
+        "--envs",
+        env,
+        "--warmup",
+        str(args.warmup),
+        "--frames",
+        str(args.frames),
+        "--threads",
+        str(args.threads),
+        "--",
+        *args.extra,
+    ]
     out = subprocess.run(cmd, capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])["fps"]
 
@@ -116,25 +148,48 @@ def main() -> None:
                     fps[tool].append(measure(tool, algo, env, args))
                     print(f"{env} {algo} {tool}: {fps[tool][-1]:.1f} frames/s", flush=True)
             med = {k: statistics.median(v) for k, v in fps.items()}
-            table.append({"env": env, "algo": algo, "sacrl_fps": fps["sacrl"],
-                          "sb3_fps": fps["sb3"], "sacrl_median": med["sacrl"],
-                          "sb3_median": med["sb3"], "ratio": med["sacrl"] / med["sb3"]})
+            table.append(
+                {
+                    "env": env,
+                    "algo": algo,
+                    "sacrl_fps": fps["sacrl"],
+                    "sb3_fps": fps["sb3"],
+                    "sacrl_median": med["sacrl"],
+                    "sb3_median": med["sb3"],
+                    "ratio": med["sacrl"] / med["sb3"],
+                }
+            )
     write(table, args)
 
 
 def write(table: list[dict], args) -> None:
     RESULTS.mkdir(exist_ok=True)
     command = "python bench/throughput.py " + " ".join(sys.argv[1:])
-    meta = {"command": command, "threads": args.threads, "warmup": args.warmup,
-            "frames": args.frames, "repeats": args.repeats, "date": time.strftime("%Y-%m-%d")}
+    meta = {
+        "command": command,
+        "threads": args.threads,
+        "warmup": args.warmup,
+        "frames": args.frames,
+        "repeats": args.repeats,
+        "date": time.strftime("%Y-%m-%d"),
+    }
     (RESULTS / f"{args.name}.json").write_text(json.dumps({"meta": meta, "rows": table}, indent=2))
-    lines = [f"# {args.name}", "", f"`{command}`", "",
-             f"{args.repeats} alternating runs each, {args.frames} learning frames after "
-             f"{args.warmup} random ones, torch threads {args.threads}, medians.", "",
-             "| env | algo | sacrl frames/s | SB3 frames/s | ratio |", "|---|---|---|---|---|"]
+    lines = [
+        f"# {args.name}",
+        "",
+        f"`{command}`",
+        "",
+        f"{args.repeats} alternating runs each, {args.frames} learning frames after "
+        f"{args.warmup} random ones, torch threads {args.threads}, medians.",
+        "",
+        "| env | algo | sacrl frames/s | SB3 frames/s | ratio |",
+        "|---|---|---|---|---|",
+    ]
     for row in table:
-        lines.append(f"| {row['env']} | {row['algo']} | {row['sacrl_median']:.1f} | "
-                     f"{row['sb3_median']:.1f} | {row['ratio']:.2f}x |")
+        lines.append(
+            f"| {row['env']} | {row['algo']} | {row['sacrl_median']:.1f} | "
+            f"{row['sb3_median']:.1f} | {row['ratio']:.2f}x |"
+        )
     (RESULTS / f"{args.name}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -100,7 +100,7 @@ def make_schedule(cfg: DictConfig) -> Schedule:
 
 def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
     return TensorDictReplayBuffer(
-        storage=LazyTensorStorage(cfg.buffer_size, device=device), batch_size=cfg.batch_size
+        storage=LazyTensorStorage(cfg.buffer_size, device=device)
     )
 
 

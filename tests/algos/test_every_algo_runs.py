@@ -15,7 +15,7 @@ from sacrl.algos.td3 import TD3
 from sacrl.app import config_dir
 from sacrl.envs import make_env
 from sacrl.run import train
-from tests.algos.test_sac_v import fixed_batch
+from tests.algos.reference import fixed_batch
 from tests.conftest import make_cfg
 
 ALGOS = sorted(p.stem for p in (Path(config_dir()) / "algo").glob("*.yaml"))

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import pytest
 import torch
 from tensordict import TensorDict
@@ -11,6 +9,7 @@ from tensordict import TensorDict
 from sacrl.algos.sac import make_sac
 from sacrl.algos.sac_fused import FusedSAC
 from sacrl.envs import make_env
+from tests.algos.reference import fixed_batch, squashed_sample
 from tests.conftest import make_cfg
 
 GAMMA, TAU = 0.9, 0.05
@@ -19,35 +18,6 @@ GAMMA, TAU = 0.9, 0.05
 @pytest.fixture
 def env():
     return make_env(make_cfg().env, seed=0)
-
-
-def fixed_batch(env, n: int = 17) -> TensorDict:
-    g = torch.Generator().manual_seed(1)
-    o, a = env.observation_spec["observation"].shape[-1], env.action_spec.shape[-1]
-    return TensorDict(
-        {
-            "observation": torch.randn(n, o, generator=g),
-            "action": torch.rand(n, a, generator=g) * 2 - 1,
-            "next": {
-                "observation": torch.randn(n, o, generator=g),
-                "reward": torch.randn(n, 1, generator=g),
-                "terminated": torch.rand(n, 1, generator=g) < 0.3,
-                "done": torch.zeros(n, 1, dtype=torch.bool),
-                "truncated": torch.zeros(n, 1, dtype=torch.bool),
-            },
-        },
-        batch_size=[n],
-    )
-
-
-def squashed_sample(actor_net, obs, eps):
-    """a = tanh(mu + sigma * eps) and log pi(a|s) with the tanh change of variables."""
-    loc, log_std = actor_net(obs).chunk(2, -1)
-    std = log_std.clamp(-20, 2).exp()
-    u = loc + std * eps
-    gauss = -0.5 * eps.pow(2) - std.log() - 0.5 * math.log(2 * math.pi)
-    log_det = 2 * (math.log(2) - u - torch.nn.functional.softplus(-2 * u))
-    return torch.tanh(u), (gauss - log_det).sum(-1)
 
 
 class Nets:
