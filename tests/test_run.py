@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import sys
 
 import pytest
 import torch
@@ -81,3 +82,15 @@ def test_resume_continues_exactly(env, tmp_path):
     train(make_cfg(*common, "total_frames=350"), split)
     assert rows(split) == rows(whole)
     assert torch.equal(flat_params(split), flat_params(whole))
+
+
+@pytest.mark.parametrize(
+    "name,module", [("wandb", "wandb"), ("tensorboard", "torch.utils.tensorboard")]
+)
+def test_missing_logger_package_names_the_extra(name, module, tmp_path, monkeypatch):
+    from sacrl.errors import MissingDependency
+    from sacrl.loggers import make_loggers
+
+    monkeypatch.setitem(sys.modules, module, None)  # import now raises ImportError
+    with pytest.raises(MissingDependency, match=rf"pip install 'sacrl\[{name}\]'"):
+        make_loggers({name: {}}, tmp_path, config={})
