@@ -88,6 +88,25 @@ def _mean(runs: list[dict], key: str) -> float:
     return statistics.mean(r[key] for r in runs)
 
 
+def env_steps_per_second(steps: int = 750) -> dict:
+    """Random actions through the TorchRL env (resets included) and through gymnasium."""
+    import gymnasium as gym
+
+    from sacrl.envs import make_env
+
+    env = make_env(compose().env, seed=0)
+    start = time.perf_counter()
+    env.rollout(steps, break_when_any_done=False)
+    wrapped = steps / (time.perf_counter() - start)
+    raw_env = gym.make("sacrl/DrakeReach-v0")
+    raw_env.reset(seed=0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        if any(raw_env.step(raw_env.action_space.sample())[2:4]):
+            raw_env.reset()
+    return {"torchrl": wrapped, "gymnasium": steps / (time.perf_counter() - start)}
+
+
 def table(results: list[dict]) -> str:
     lines = [
         "# Report 002 on sacrl: the Drake arm reach",
@@ -125,8 +144,12 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     p.add_argument("--algos", nargs="+", default=["td3", "sac"])
+    p.add_argument("--env-rate", action="store_true", help="only measure env steps/s")
     args = p.parse_args()
     torch.set_num_threads(1)
+    if args.env_rate:
+        print(json.dumps(env_steps_per_second()))
+        return
     results = [random_policy(s) for s in args.seeds]
     for algo in args.algos:
         for seed in args.seeds:

@@ -172,3 +172,15 @@ def test_unreachable_start_raises(env) -> None:
 
 def test_torchrl_specs() -> None:
     check_env_specs(make_env({"id": ENV_ID, "kwargs": {}}, seed=0))
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_tiny_training_run_finishes(algo, tmp_path):
+    from sacrl.metrics import read_metrics
+    from sacrl.run import train
+    from tests.conftest import make_cfg
+
+    cfg = make_cfg(f"algo={algo}", "env=drake_reach", "env.max_episode_steps=20")
+    assert train(cfg, tmp_path)["status"] == "done"
+    last = [r for r in read_metrics(tmp_path / "metrics.csv") if r["eval/return_mean"]][-1]
+    assert 0.0 <= float(last["eval/is_success"]) <= 1.0 and float(last["eval/distance"]) > 0
