@@ -22,6 +22,9 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 RESULTS = Path(__file__).parent / "results"
+# sacrl's run folders are kept (outside git) so `python -m sacrl.report outputs/learning`
+# can turn the same grid into a report.
+RUN_DIRS = Path(__file__).resolve().parents[1] / "outputs" / "learning"
 CURVES = RESULTS / "learning"
 FRAMES, EVERY, EPISODES, WARMUP = 50_000, 5_000, 10, 1_000
 RUNS = [("sacrl", "sac"), ("sacrl", "sac_v"), ("sacrl", "td3"), ("sb3", "sac"), ("sb3", "td3")]
@@ -77,7 +80,7 @@ def sb3_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
 
 def sacrl_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
     import csv
-    import tempfile
+    import shutil
 
     from hydra import compose, initialize_config_dir
 
@@ -99,10 +102,11 @@ def sacrl_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
     ]
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
         cfg = compose("config", overrides=overrides)
-    with tempfile.TemporaryDirectory() as run_dir:
-        train(cfg, run_dir)
-        with open(Path(run_dir) / "metrics.csv") as f:
-            rows = [r for r in csv.DictReader(f) if r["eval/return_mean"]]
+    run_dir = RUN_DIRS / f"{algo}_seed{seed}"
+    shutil.rmtree(run_dir, ignore_errors=True)  # a half-finished earlier attempt
+    train(cfg, str(run_dir))
+    with open(run_dir / "metrics.csv") as f:
+        rows = [r for r in csv.DictReader(f) if r["eval/return_mean"]]
     return [(int(r["frames"]), float(r["eval/return_mean"])) for r in rows]
 
 

@@ -22,6 +22,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType
 
 from sacrl import checkpoint as ckpt
+from sacrl import status as run_status
 from sacrl.envs import make_env, make_train_env
 from sacrl.errors import ConfigError
 from sacrl.loggers import make_loggers
@@ -210,10 +211,20 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
 
 
 def train(cfg: DictConfig, run_dir: str | Path) -> dict:
-    """Run (or resume, when ``run_dir`` holds a checkpoint) the job; returns a summary."""
-    with opened_run(cfg, run_dir) as loop, GracefulStop() as stop:
-        loop.stop_requested = stop.requested
-        status = loop.run()
+    """Run (or resume, when ``run_dir`` holds a checkpoint) the job; returns a summary.
+
+    ``status.json`` records how it went (see ``sacrl.status``)."""
+    run_status.write(run_dir, "running", total_frames=int(cfg.total_frames))
+    try:
+        with opened_run(cfg, run_dir) as loop, GracefulStop() as stop:
+            loop.stop_requested = stop.requested
+            status = loop.run()
+    except BaseException as err:
+        run_status.write_failure(run_dir, err)
+        raise
+    run_status.write(
+        run_dir, status, frames=loop.counters.frames, total_frames=int(cfg.total_frames)
+    )
     return {
         "status": status,
         "frames": loop.counters.frames,

@@ -1,0 +1,38 @@
+"""``status.json`` in a run folder: running, done, interrupted or failed (with the error).
+
+Written when a run starts and when it ends, so a grid's report can list runs that failed
+or never finished (a killed process leaves ``running`` behind) instead of dropping them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import traceback
+from pathlib import Path
+
+FILE = "status.json"
+
+
+def write(run_dir: str | Path, status: str, **fields) -> None:
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    record = {"status": status, "time": time.strftime("%Y-%m-%dT%H:%M:%S"), **fields}
+    tmp = run_dir / (FILE + ".tmp")
+    tmp.write_text(json.dumps(record, indent=1))
+    os.replace(tmp, run_dir / FILE)
+
+
+def write_failure(run_dir: str | Path, err: BaseException) -> None:
+    kind = "interrupted" if isinstance(err, KeyboardInterrupt) else "failed"
+    tb = "".join(traceback.format_exception(type(err), err, err.__traceback__))
+    write(run_dir, kind, error=f"{type(err).__name__}: {err}", traceback=tb[-8000:])
+
+
+def read(run_dir: str | Path) -> dict | None:
+    path = Path(run_dir) / FILE
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
