@@ -215,8 +215,11 @@ def train(cfg: DictConfig, run_dir: str | Path) -> dict:
 
     ``status.json`` records how it went (see ``sacrl.status``)."""
     run_status.write(run_dir, "running", total_frames=int(cfg.total_frames))
+    opened = opened_run
+    if cfg.algo.get("loop") == "evolution":  # algo=es: the population loop (issue 6)
+        from sacrl.evolution import opened_run as opened
     try:
-        with opened_run(cfg, run_dir) as loop, GracefulStop() as stop:
+        with opened(cfg, run_dir) as loop, GracefulStop() as stop:
             loop.stop_requested = stop.requested
             status = loop.run()
     except BaseException as err:

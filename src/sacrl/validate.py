@@ -87,8 +87,52 @@ def validate_env(cfg: DictConfig) -> None:
     _check(init is None or isinstance(init, str), "init_from", init, "a run folder or .pt file")
 
 
+def validate_es(cfg: DictConfig) -> None:
+    """algo=es (issue 6): population, noise, schedule and backend settings."""
+    a = cfg.algo
+    pop, workers = a.get("population"), a.get("workers")
+    _check(_positive_int(pop), "algo.population", pop, "it must be an integer >= 1")
+    _check(
+        not (a.get("mirrored") and pop % 2),
+        "algo.population",
+        pop,
+        "mirrored noise needs an even population (members come in +eps/-eps pairs)",
+    )
+    _numbers(a, ("sigma",), "algo.", lambda v: v > 0, "it must be > 0")
+    _numbers(a, ("sigma_decay",), "algo.", lambda v: 0 < v <= 1, "it must be in (0, 1]")
+    _numbers(
+        a, ("sigma_min", "weight_decay", "momentum"), "algo.", lambda v: v >= 0, "it must be >= 0"
+    )
+    _check(workers is None or _positive_int(workers), "algo.workers", workers, "null or >= 1")
+    _check(
+        workers is None or workers <= pop,
+        "algo.workers",
+        workers,
+        f"more workers than members (algo.population={pop})",
+    )
+    every = a.get("sigma_decay_every")
+    _check(_positive_int(every), "algo.sigma_decay_every", every, "an integer >= 1")
+    k = a.get("eval_every_generations")
+    _check(_positive_int(k) or k == 0, "algo.eval_every_generations", k, "an integer >= 0")
+    bs = a.get("batch_size")
+    _check(bs is None or _positive_int(bs), "algo.batch_size", bs, "null or an integer >= 1")
+    choices = {
+        "backend": ("local", "ray"),
+        "fitness": ("centred_rank", "zscore", "raw"),
+        "optimizer": ("adam", "sgd"),
+        "activation": ("tanh", "relu"),
+    }
+    for key, allowed in choices.items():
+        _check(a.get(key) in allowed, f"algo.{key}", a.get(key), f"use one of {list(allowed)}")
+    at = cfg.env.get("disable_at") or {}
+    scheduled = any(at.get(k) is not None for k in ("frames", "episodes"))
+    _check(not scheduled, "env.disable_at", dict(at), "algo=es has no mid-run leg switch")
+
+
 def validate(cfg: DictConfig) -> None:
     """Raise ConfigError on the first impossible value."""
+    if cfg.algo.get("loop") == "evolution":
+        validate_es(cfg)
     _numbers(cfg, _POSITIVE, "", lambda v: v > 0, "it must be > 0")
     _numbers(cfg, _NON_NEGATIVE, "", lambda v: v >= 0, "it must be >= 0")
     _numbers(cfg.algo, _ALGO_POSITIVE, "algo.", lambda v: v > 0, "it must be > 0")

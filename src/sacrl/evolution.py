@@ -1,0 +1,186 @@
+"""The population loop (``algo=es``): ask -> batched rollouts -> tell, one generation at a time.
+
+It shares with the off-policy loop the run folder, ``metrics.csv`` (``frames`` is the env
+frames the population consumed, so ES and SAC curves share an x-axis), the loggers, the
+progress bar, checkpoints (``ckpt/last.pt`` every ``ckpt_every`` frames, at the end and on
+Ctrl-C/SIGTERM; ``ckpt/best.pt`` at the best evaluation) and the deterministic evaluation of
+``evaluate.py`` on a TorchRL env from ``make_env``. A generation's seeds follow from
+``(seed, generation)``, so a resumed run continues the same sequence of generations.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from sacrl import checkpoint as ckpt
+from sacrl.envs import make_env, plain
+from sacrl.evaluate import evaluate
+from sacrl.offpolicy import Counters, crossed
+from sacrl.population import Result, make_pool
+from sacrl.run import EVAL_SEED_OFFSET, Sink, init_from, seed_everything, set_threads
+from sacrl.validate import validate
+
+log = logging.getLogger("sacrl")
+
+
+@dataclass
+class ESSchedule:
+    total_frames: int
+    eval_every_generations: int  # 0 = only after the last generation
+    eval_episodes: int
+    eval_seed: int
+    ckpt_every: int  # frames
+    info_keys: dict[str, str] = field(default_factory=dict)
+
+
+class EvolutionLoop:
+    def __init__(self, schedule: ESSchedule, algo, pool, eval_env, sink, ckpt_dir):
+        self.s, self.algo, self.pool, self.eval_env = schedule, algo, pool, eval_env
+        self.sink = sink  # .row(dict), .progress(frames, eval), as in the off-policy loop
+        self.ckpt_dir = Path(ckpt_dir)
+        self.counters = Counters()
+        self.best_return = -float("inf")
+        self.stop_requested = lambda: False
+
+    def run(self) -> str:
+        """Generations until the budget is spent ("done") or a stop is requested."""
+        if self.counters.frames >= self.s.total_frames:
+            return "done"
+        start = time.perf_counter() - self.counters.wall_s
+        while True:
+            before = self.counters.frames
+            stats, result = self._generation()
+            self.counters.wall_s = time.perf_counter() - start
+            last = self.counters.frames >= self.s.total_frames
+            self._hooks(before, stats, result, last)
+            if last or self.stop_requested():
+                self.save(ckpt.LAST)
+                return "done" if last else "interrupted"
+
+    def _generation(self) -> tuple[dict, Result]:
+        gen = self.algo.ask()
+        result = self.pool.evaluate(gen)
+        # Member order throughout, so every backend and worker count gives the same sums.
+        count = int(result.lengths.sum())
+        stats = self.algo.tell(
+            gen, result.returns, result.obs_sum.sum(0), result.obs_sumsq.sum(0), count
+        )
+        self.counters.frames += count
+        self.counters.episodes += gen.size
+        self.counters.updates += 1
+        return stats, result
+
+    def _hooks(self, before: int, stats: dict, result: Result, last: bool) -> None:
+        k = self.s.eval_every_generations
+        do_eval = last or (k > 0 and self.counters.updates % k == 0)
+        row = self._row(stats, result, do_eval)
+        self.sink.progress(self.counters.frames - before, row.get("eval/return_mean"))
+        if crossed(self.s.ckpt_every, before, self.counters.frames):
+            self.save(ckpt.LAST)
+
+    def _row(self, stats: dict, result: Result, do_eval: bool) -> dict:
+        row = {**asdict(self.counters), "generation": self.counters.updates}
+        row.pop("update_credit")
+        row.update({f"train/{k}": v for k, v in stats.items()})
+        row["train/episode_return"] = stats["fitness_mean"]
+        row["train/episode_length"] = float(result.lengths.mean())
+        for key, values in result.infos.items():
+            if (values == values).any():  # not all NaN
+                row[f"train/{key}"] = float(values[values == values].mean())
+        if do_eval:
+            row.update(self.evaluate())
+        self.sink.row(row)
+        return row
+
+    def evaluate(self) -> dict[str, float]:
+        """The mean policy (no noise, frozen observation statistics), as the off-policy loop."""
+        s = self.s
+        stats = evaluate(self.eval_env, self.algo.policy, s.eval_episodes, s.eval_seed, s.info_keys)
+        if stats["eval/return_mean"] > self.best_return:
+            self.best_return = stats["eval/return_mean"]
+            ckpt.save_atomic(
+                {"algo": self.algo.state_dict(), **asdict(self.counters)}, self.ckpt_dir / ckpt.BEST
+            )
+        return stats
+
+    def state_dict(self) -> dict:
+        return {
+            "algo": self.algo.state_dict(),
+            "counters": asdict(self.counters),
+            "best_return": self.best_return,
+            "rng": ckpt.rng_state(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.algo.load_state_dict(state["algo"])
+        self.counters = Counters(**state["counters"])
+        self.best_return = state["best_return"]
+        ckpt.set_rng_state(state["rng"])
+
+    def save(self, name: str) -> None:
+        ckpt.save_atomic(self.state_dict(), self.ckpt_dir / name)
+
+    def close(self) -> None:
+        self.pool.close()
+
+
+def resolve_workers(algo_cfg) -> int:
+    """``algo.workers``, or null: one per core, at most one per member."""
+    return int(algo_cfg.get("workers") or min(os.cpu_count() or 1, int(algo_cfg.population)))
+
+
+def build_loop(cfg: DictConfig, run_dir: Path, sink) -> EvolutionLoop:
+    eval_env = make_env(cfg.env, seed=cfg.seed + EVAL_SEED_OFFSET, device="cpu")
+    algo = instantiate(cfg.algo, _convert_="all")(eval_env, device="cpu")
+    a = cfg.algo
+    env_cfg = plain(cfg.env)
+    pool = make_pool(
+        env_cfg, algo.spec, a.backend, resolve_workers(a), a.get("batch_size"), a.get("ray_address")
+    )
+    schedule = ESSchedule(
+        total_frames=cfg.total_frames,
+        eval_every_generations=int(a.eval_every_generations),
+        eval_episodes=cfg.eval_episodes,
+        eval_seed=cfg.seed + EVAL_SEED_OFFSET,
+        ckpt_every=cfg.ckpt_every,
+        info_keys=dict(env_cfg.get("info_keys") or {}),
+    )
+    return EvolutionLoop(schedule, algo, pool, eval_env, sink, run_dir / "ckpt")
+
+
+@contextmanager
+def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[EvolutionLoop]:
+    """``run.opened_run`` for ``algo=es``: the loop of ``run_dir`` (new, or resumed from its
+    checkpoint), ready to ``run()``; its workers and metrics file are closed on exit."""
+    validate(cfg)
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if not (run_dir / "config.yaml").exists():
+        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    set_threads(cfg.get("threads"))
+    seed_everything(cfg.seed)
+    last = run_dir / "ckpt" / ckpt.LAST
+    state = ckpt.load(last) if last.exists() else None
+    sink = Sink(run_dir, cfg, state["counters"]["frames"] if state else 0)
+    try:
+        loop = build_loop(cfg, run_dir, sink)
+        try:
+            if state is not None:
+                loop.load_state_dict(state)
+                log.info("resumed %s at frame %d", run_dir, loop.counters.frames)
+            elif cfg.get("init_from"):
+                log.info("parameters from %s", init_from(loop.algo, cfg.init_from))
+            yield loop
+        finally:
+            loop.close()
+    finally:
+        sink.close()
