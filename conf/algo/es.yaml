@@ -27,7 +27,7 @@ lr: 0.01
 momentum: 0.0            # sgd only
 weight_decay: 0.005      # L2 coefficient: the estimate gets - weight_decay * theta
 obs_norm: true           # normalise observations by running rollout statistics
-eval_every_generations: 10   # evaluate the mean policy every K generations (and after the last)
+eval_every_generations: 10   # evaluate the mean policy every K generations (0 = never)
 backend: local           # local: worker processes on this machine | ray: Ray actors
 workers: null            # worker processes / Ray actors; null = one per core (<= population)
 batch_size: null         # members stepped in lockstep per worker batch; null = its whole slice

@@ -35,7 +35,7 @@ log = logging.getLogger("sacrl")
 @dataclass
 class ESSchedule:
     total_frames: int
-    eval_every_generations: int  # 0 = only after the last generation
+    eval_every_generations: int  # 0 = never
     eval_episodes: int
     eval_seed: int
     ckpt_every: int  # frames
@@ -61,7 +61,7 @@ class EvolutionLoop:
             stats, result = self._generation()
             self.counters.wall_s = time.perf_counter() - start
             last = self.counters.frames >= self.s.total_frames
-            self._hooks(before, stats, result, last)
+            self._hooks(before, stats, result)
             if last or self.stop_requested():
                 self.save(ckpt.LAST)
                 return "done" if last else "interrupted"
@@ -79,9 +79,10 @@ class EvolutionLoop:
         self.counters.updates += 1
         return stats, result
 
-    def _hooks(self, before: int, stats: dict, result: Result, last: bool) -> None:
+    def _hooks(self, before: int, stats: dict, result: Result) -> None:
         k = self.s.eval_every_generations
-        do_eval = last or (k > 0 and self.counters.updates % k == 0)
+        do_eval = k > 0 and self.counters.updates % k == 0  # by generation, not at the end:
+        # N + resume + M generations must log what N + M does
         row = self._row(stats, result, do_eval)
         self.sink.progress(self.counters.frames - before, row.get("eval/return_mean"))
         if crossed(self.s.ckpt_every, before, self.counters.frames):

@@ -131,7 +131,8 @@ def validate_es(cfg: DictConfig) -> None:
 
 def validate(cfg: DictConfig) -> None:
     """Raise ConfigError on the first impossible value."""
-    if cfg.algo.get("loop") == "evolution":
+    es = cfg.algo.get("loop") == "evolution"
+    if es:
         validate_es(cfg)
     _numbers(cfg, _POSITIVE, "", lambda v: v > 0, "it must be > 0")
     _numbers(cfg, _NON_NEGATIVE, "", lambda v: v >= 0, "it must be >= 0")
@@ -147,7 +148,7 @@ def validate(cfg: DictConfig) -> None:
         f"larger than buffer_size={cfg.buffer_size}",
     )
     _check(
-        cfg.init_random_frames <= cfg.total_frames,
+        cfg.init_random_frames <= cfg.total_frames or es,  # ES ignores the off-policy keys
         "init_random_frames",
         cfg.init_random_frames,
         f"larger than the budget total_frames={cfg.total_frames}",

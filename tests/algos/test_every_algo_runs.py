@@ -1,4 +1,4 @@
-"""Every algo in conf/algo trains a tiny job on each env; sac_v and td3 save and load."""
+"""Every algo in conf/algo trains a tiny job (es on every env); sac_v and td3 save and load."""
 
 from __future__ import annotations
 
@@ -18,7 +18,8 @@ from sacrl.run import train
 from tests.algos.reference import fixed_batch
 from tests.conftest import make_cfg
 
-ALGOS = sorted(p.stem for p in (Path(config_dir()) / "algo").glob("*.yaml"))
+ALGOS = sorted(p.stem for p in (Path(config_dir()) / "algo").glob("*.yaml") if p.stem != "es")
+ENVS = sorted(p.stem for p in (Path(config_dir()) / "env").glob("*.yaml"))
 
 
 @pytest.mark.parametrize("env", ["reacher", "ant"])
@@ -31,6 +32,29 @@ def test_tiny_job_runs(algo, env, tmp_path):
     assert int(rows[-1]["frames"]) == 300
     assert float(rows[-1]["train/loss_qvalue"]) > 0
     assert rows[-1]["eval/return_mean"]
+
+
+@pytest.mark.parametrize("env", ENVS)
+def test_es_tiny_job_runs(env, tmp_path):
+    """algo=es (its own loop, tests/test_es_loop.py): 2 generations of 4 members, 20 steps."""
+    if env == "drake_reach":
+        pytest.importorskip("pydrake")
+    cfg = make_cfg(
+        "algo=es",
+        f"env={env}",
+        "algo.population=4",
+        "algo.eval_every_generations=2",
+        "env.max_episode_steps=20",
+        "total_frames=160",
+        "eval_episodes=1",
+    )
+    summary = train(cfg, tmp_path)
+    assert summary["status"] == "done" and summary["frames"] >= 160
+    with open(tmp_path / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert int(rows[-1]["frames"]) == summary["frames"] and rows[-1]["train/fitness_mean"]
+    assert rows[1]["eval/return_mean"] and float(rows[1]["train/update_norm"]) > 0
+    assert [int(r["generation"]) for r in rows] == list(range(1, len(rows) + 1))
 
 
 @pytest.mark.parametrize("cls", [SACV, TD3])
