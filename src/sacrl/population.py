@@ -16,6 +16,7 @@ the backend and the number of workers.
 from __future__ import annotations
 
 import multiprocessing as mp
+import signal
 import traceback
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -144,6 +145,9 @@ class InProcess:
 
 
 def _serve(conn, env_cfg, spec, batch_size) -> None:
+    # Ctrl-C reaches the whole process group: the parent finishes the generation and stops
+    # (GracefulStop), so its workers must not die of it mid-generation.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     worker = SliceWorker(env_cfg, spec, batch_size)
     try:
         while (msg := conn.recv()) is not None:

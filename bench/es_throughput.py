@@ -1,0 +1,182 @@
+"""ES population evaluation throughput: env frames/s against raw physics and report 004's loop.
+
+Three ways to spend the same machine, interleaved round by round, medians quoted:
+
+- ``sacrl``: whole ES generations (ask, lockstep rollouts in one worker process per core,
+  tell), the env frames they consumed per second of wall time;
+- ``raw``: the same MuJoCo model stepped by ``mujoco.mj_step(model, data, nstep=frame_skip)``
+  (one env step of physics, no Python env code) with random controls, in one worker process
+  per core: the ceiling for any rollout code;
+- ``sequential``: report 004's ES loop, one member after another through the wrapped
+  gymnasium env, one numpy forward per step, in one process (its code used one).
+
+Also ``sacrl_1``: sacrl with a single worker, to separate what lockstep batching buys from what
+the second core buys.
+
+    python bench/es_throughput.py --repeats 3 --seconds 6
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import platform
+import shlex
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from sacrl.algos.es import ES, PolicySpec
+from sacrl.population import make_pool
+
+RESULTS = Path(__file__).parent / "results"
+# name: (env config as conf/env gives it, population, episode limit)
+CASES = {
+    "Ant": ({"id": "Ant-v5", "kwargs": {}}, 64, 200),
+    "Reacher": ({"id": "sacrl/Reacher-v0", "kwargs": {}}, 256, 50),
+}
+HIDDEN = (40, 40)
+
+
+def spec_for(env_cfg) -> PolicySpec:
+    import sacrl.envs  # noqa: F401
+
+    env = gym.make(env_cfg["id"], **env_cfg["kwargs"])
+    space = env.action_space
+    return PolicySpec(
+        env.observation_space.shape[0],
+        tuple(space.low.tolist()),
+        tuple(space.high.tolist()),
+        HIDDEN,
+        "relu",  # report 004's network: 40-40 ReLU, tanh output
+    )
+
+
+def run_sacrl(env_cfg, population, limit, seconds, workers) -> float:
+    env_cfg = {**env_cfg, "max_episode_steps": limit}
+    es = ES(spec_for(env_cfg), population=population, sigma=0.02, seed=0)
+    pool = make_pool(env_cfg, es.spec, "local", workers)
+    try:
+        pool.evaluate(es.ask())  # warm-up: every worker builds its envs once per run
+        frames, start = 0, time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            gen = es.ask()
+            res = pool.evaluate(gen)
+            n = int(res.lengths.sum())
+            es.tell(gen, res.returns, res.obs_sum.sum(0), res.obs_sumsq.sum(0), n)
+            frames += n
+        return frames / (time.perf_counter() - start)
+    finally:
+        pool.close()
+
+
+def _raw_worker(args) -> int:
+    env_id, kwargs, deadline, limit = args
+    import sacrl.envs  # noqa: F401
+
+    env = gym.make(env_id, **kwargs).unwrapped
+    model, data, skip = env.model, env.data, env.frame_skip
+    rng = np.random.default_rng(os.getpid())
+    low, high = model.actuator_ctrlrange.T
+    steps = 0
+    while time.time() < deadline:
+        mujoco.mj_resetData(model, data)
+        for _ in range(limit):
+            data.ctrl[:] = rng.uniform(low, high)
+            mujoco.mj_step(model, data, nstep=skip)
+        steps += limit
+    return steps
+
+
+def run_raw(env_cfg, limit, seconds, workers) -> float:
+    ctx = mp.get_context("fork")
+    with ctx.Pool(workers) as pool:
+        start = time.time()
+        args = (env_cfg["id"], env_cfg["kwargs"], start + seconds, limit)
+        steps = pool.map(_raw_worker, [args] * workers)
+        return sum(steps) / (time.time() - start)
+
+
+def run_sequential(env_cfg, population, limit, seconds) -> float:
+    """Report 004's loop: member by member, wrapped env, a forward per step, no batching."""
+    spec = spec_for(env_cfg)
+    env = gym.make(env_cfg["id"], max_episode_steps=limit, **env_cfg["kwargs"])
+    rng = np.random.default_rng(0)
+    theta = spec.init(rng)
+    sizes = spec.sizes
+    low, high = np.array(spec.act_low), np.array(spec.act_high)
+    frames, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for _ in range(population):
+            params = theta + 0.02 * rng.standard_normal(theta.size).astype(np.float32)
+            layers, off = [], 0
+            for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+                layers.append((params[off : off + a * b].reshape(a, b), params[off + a * b :][:b]))
+                off += a * b + b
+            obs, _ = env.reset()
+            done = False
+            while not done:
+                h = obs.astype(np.float32)
+                for j, (w, b) in enumerate(layers):
+                    h = h @ w + b
+                    h = np.maximum(h, 0) if j < len(layers) - 1 else h
+                act = low + (np.tanh(h) + 1) * 0.5 * (high - low)
+                obs, _, terminated, truncated, _ = env.step(act)
+                done = terminated or truncated
+                frames += 1
+            if time.perf_counter() - start >= seconds:
+                break
+    return frames / (time.perf_counter() - start)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--envs", nargs="+", default=list(CASES))
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--seconds", type=float, default=6.0)
+    p.add_argument("--workers", type=int, default=os.cpu_count())
+    p.add_argument("--note", default="")
+    args = p.parse_args()
+    results = {}
+    for name in args.envs:
+        env_cfg, population, limit = CASES[name]
+        runs = {"sacrl": [], "sacrl_1": [], "raw": [], "sequential": []}
+        for r in range(args.repeats):
+            runs["sacrl"].append(run_sacrl(env_cfg, population, limit, args.seconds, args.workers))
+            runs["raw"].append(run_raw(env_cfg, limit, args.seconds, args.workers))
+            runs["sequential"].append(run_sequential(env_cfg, population, limit, args.seconds))
+            runs["sacrl_1"].append(run_sacrl(env_cfg, population, limit, args.seconds, 1))
+            print(name, r, {k: round(v[-1]) for k, v in runs.items()}, flush=True)
+        med = {k: statistics.median(v) for k, v in runs.items()}
+        results[name] = {
+            "population": population,
+            "episode_limit": limit,
+            "runs": runs,
+            "median": med,
+            "vs_raw": med["sacrl"] / med["raw"],
+            "vs_sequential": med["sacrl"] / med["sequential"],
+            "one_worker_vs_sequential": med["sacrl_1"] / med["sequential"],
+        }
+    record = {
+        "command": "python " + shlex.join(sys.argv),
+        "workers": args.workers,
+        "cpus": os.cpu_count(),
+        "machine": platform.processor() or platform.machine(),
+        "note": args.note,
+        "results": results,
+    }
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "es_throughput.json").write_text(json.dumps(record, indent=2))
+    print(json.dumps({k: {m: v[m] for m in ("median", "vs_raw", "vs_sequential")}
+                      for k, v in results.items()}, indent=1))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

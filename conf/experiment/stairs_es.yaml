@@ -1,0 +1,37 @@
+# @package _global_
+# Report 004: OpenAI-ES on Ant climbing ten stairs to a target block, against SAC
+# (+experiment=stairs_sac) on the same env, evaluation and frame budget:
+#   python -m sacrl +experiment=stairs_es
+#   python -m sacrl -m +experiment=stairs_sac,stairs_es seed=0,1   # the comparison, 2 seeds
+# Both runs log `frames` (env frames consumed), eval/return_mean, eval/stair_step(_max) and
+# eval/reached_target, so `python -m sacrl.report <multirun folder>` puts them on one x-axis.
+# Report 004's ES (Table II and its public code): population 256, noise std 0.1, 40-40 ReLU
+# with tanh output, lr 0.06, z-score fitness, no mirrored sampling, sigma x0.99 every 20
+# iterations, the mean policy evaluated every 10 iterations on 10 episodes, 1000-step
+# episodes (the env's own limit). The report names no optimiser, weight decay or observation
+# normalisation: plain SGD (the update of its Algorithm 1) and neither of the others here.
+# Budget: the same 1e6 env frames as stairs_sac (about 4-8 generations at full episode
+# length); the report's 1000 sessions are up to 256M frames: total_frames=256000000.
+defaults:
+  - override /algo: es
+  - override /env: stairs
+
+algo:
+  population: 256
+  sigma: 0.1
+  sigma_decay: 0.99
+  sigma_decay_every: 20
+  hidden_sizes: [40, 40]
+  activation: relu
+  mirrored: false
+  fitness: zscore
+  optimizer: sgd
+  lr: 0.06
+  weight_decay: 0.0
+  obs_norm: false
+  eval_every_generations: 10
+
+seed: 42
+total_frames: 1000000
+eval_episodes: 10
+ckpt_every: 50000
