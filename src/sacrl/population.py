@@ -212,8 +212,8 @@ class RayPool:
             raise MissingDependency(
                 "algo.backend=ray needs the ray package: pip install 'sacrl[ray]'"
             ) from err
-        self.ray = ray
-        if not ray.is_initialized():
+        self.ray, self.owns_ray = ray, not ray.is_initialized()
+        if self.owns_ray:
             local = {"num_cpus": workers} if address is None else {}
             ray.init(address=address, include_dashboard=False, log_to_driver=False, **local)
         actor = ray.remote(num_cpus=1)(SliceWorker)
@@ -228,6 +228,8 @@ class RayPool:
     def close(self) -> None:
         for actor in self.actors:
             self.ray.kill(actor)
+        if self.owns_ray:
+            self.ray.shutdown()
 
 
 def make_pool(env_cfg, spec, backend: str, workers: int, batch_size=None, address=None):
