@@ -8,7 +8,7 @@ kwargs:
   n_steps: 10
   rise: 0.2            # m per step
   tread: 1.0           # m per step
-  width: 6.0           # m
+  stair_width: 6.0     # m
   start_distance: 1.0  # m from the ant's start to the first riser
   top_length: 4.0      # m, depth of the top step that holds the target
   landing_length: 2.0  # m of landing behind the start (only without the floor)

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from hydra.types import RunMode
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from sacrl.errors import ConfigError, MissingDependency
 
@@ -46,6 +48,37 @@ def resumed_config(run_dir: Path, overrides: list[str]) -> DictConfig:
     return cfg
 
 
+def in_grid() -> bool:
+    return HydraConfig.get().mode == RunMode.MULTIRUN
+
+
+def grid_threads(launcher: DictConfig) -> int | None:
+    """Torch threads for one job of a parallel grid: the cores split between the jobs a
+    launcher runs at once (joblib's ``n_jobs``, -1 = one job per core), so that runs do not
+    fight over cores. None for launchers that run one job at a time here."""
+    n_jobs = launcher.get("n_jobs") if launcher is not None else None
+    if n_jobs is None:
+        return None
+    cores = os.cpu_count() or 1
+    n_jobs = cores if int(n_jobs) < 0 else int(n_jobs)
+    return max(1, cores // max(1, n_jobs))
+
+
+def grid_identity(cfg: DictConfig) -> None:
+    """In a grid: split the cores between parallel jobs (unless ``threads`` is set) and
+    give an offline wandb run its group (the grid) and name (the job's overrides)."""
+    hc = HydraConfig.get()
+    overrides = [o for o in hc.overrides.task if not o.startswith("hydra")]
+    with open_dict(cfg):
+        if cfg.get("threads") is None:
+            cfg.threads = grid_threads(hc.launcher)
+        wandb = (cfg.get("logger") or {}).get("wandb")
+        if wandb is not None:
+            sweep = Path(hc.sweep.dir)
+            wandb.group = wandb.get("group") or f"{sweep.parent.name}_{sweep.name}"
+            wandb.name = wandb.get("name") or (",".join(overrides) or f"job{hc.job.num}")
+
+
 def _job(cfg: DictConfig) -> dict:
     from sacrl import run
 
@@ -54,6 +87,8 @@ def _job(cfg: DictConfig) -> dict:
         cfg = resumed_config(run_dir, list(HydraConfig.get().overrides.task))
     else:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
+        if in_grid():
+            grid_identity(cfg)
     summary = run.train(cfg, run_dir)
     last = summary["last_eval"]
     print(
@@ -71,6 +106,8 @@ def _hydra_main(cfg: DictConfig) -> None:
     except (ConfigError, MissingDependency) as err:
         logging.getLogger("sacrl").error(str(err))
         print(f"sacrl: error: {err}", file=sys.stderr)
+        if in_grid():
+            raise  # Hydra records the failed job and runs the rest of the grid
         sys.exit(2)
 
 

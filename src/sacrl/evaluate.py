@@ -109,3 +109,11 @@ def evaluate(
         "eval/length_mean": torch.stack(lengths).double().mean().item(),
         **info.flush("eval", maxima=True),
     }
+
+
+if __name__ == "__main__":  # python -m sacrl.evaluate <run_dir> ...: see sacrl.playback
+    import sys
+
+    from sacrl.playback import main
+
+    sys.exit(main())

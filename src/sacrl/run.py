@@ -214,6 +214,13 @@ def train(cfg: DictConfig, run_dir: str | Path) -> dict:
     """Run (or resume, when ``run_dir`` holds a checkpoint) the job; returns a summary.
 
     ``status.json`` records how it went (see ``sacrl.status``)."""
+    run_dir = Path(run_dir)
+    try:
+        validate(cfg)  # before anything is written: a bad config leaves no folder behind
+    except ConfigError as err:
+        if run_dir.exists():  # a grid job's folder (Hydra made it): record the failure
+            run_status.write_failure(run_dir, err)
+        raise
     run_status.write(run_dir, "running", total_frames=int(cfg.total_frames))
     opened = opened_run
     if cfg.algo.get("loop") == "evolution":  # algo=es: the population loop (issue 6)

@@ -30,7 +30,12 @@ def place(env: AntStairsEnv, x: float, y: float, z: float) -> None:
 )
 def test_step_geoms_where_configured(n_steps, rise, tread, width, start, top):
     env = AntStairsEnv(
-        n_steps=n_steps, rise=rise, tread=tread, width=width, start_distance=start, top_length=top
+        n_steps=n_steps,
+        rise=rise,
+        tread=tread,
+        stair_width=width,
+        start_distance=start,
+        top_length=top,
     )
     names = geom_names(env)
     assert {f"stair_{k}" for k in range(1, n_steps + 1)} <= names

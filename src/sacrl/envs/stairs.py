@@ -1,9 +1,10 @@
 """Ant on a flight of stairs with a target block at the top (report 004), built with MjSpec.
 
 Geometry (defaults as in report 004's model): ``n_steps`` solid boxes, ``rise`` high and
-``tread`` deep, ``width`` wide, rising along +y. The first riser is ``start_distance`` in front
-of the ant, which starts at the origin on a landing (top at z = 0, ``landing_length`` deep)
-because the floor is removed by default (``keep_floor=True`` keeps it and drops the landing).
+``tread`` deep, ``stair_width`` wide, rising along +y. The first riser is ``start_distance``
+in front of the ant, which starts at the origin on a landing (top at z = 0,
+``landing_length`` deep) because the floor is removed by default (``keep_floor=True`` keeps
+it and drops the landing).
 The top step is a platform ``top_length`` deep; a static, collidable cube of edge
 ``target_size`` rests at its centre. The ant's torso is turned 90 degrees about z so that Ant's
 own "forward" (+x of its body) faces up the stairs. Friction uses an elliptic cone (see
@@ -154,7 +155,7 @@ class AntStairsEnv(AntEnv):
         n_steps: int = 10,
         rise: float = 0.2,
         tread: float = 1.0,
-        width: float = 6.0,
+        stair_width: float = 6.0,
         start_distance: float = 1.0,
         top_length: float = 4.0,
         landing_length: float = 2.0,
@@ -167,10 +168,11 @@ class AntStairsEnv(AntEnv):
         contact_cost_weight: float = 0.0,
         **kwargs,
     ):
-        dims = dict(n_steps=n_steps, rise=rise, tread=tread, width=width)
+        # ``stair_width``, not ``width``: MujocoEnv's ``width`` is the render width.
+        dims = dict(n_steps=n_steps, rise=rise, tread=tread)
         dims.update(start_distance=start_distance, top_length=top_length)
         dims.update(landing_length=landing_length, target_size=target_size)
-        self.stairs = Stairs(**dims)
+        self.stairs = Stairs(width=stair_width, **dims)
         self._keep_floor = bool(keep_floor)
         self._distance_penalty = float(distance_penalty)
         self._reach_threshold = float(reach_threshold)
@@ -184,6 +186,7 @@ class AntStairsEnv(AntEnv):
         super().__init__(**ant_kwargs)
         utils.EzPickle.__init__(
             self,
+            stair_width=stair_width,
             **dims,
             keep_floor=keep_floor,
             distance_penalty=distance_penalty,

@@ -1,0 +1,1 @@
+"""The parts of ``python -m sacrl.report``: finding runs, statistics over seeds, plots."""

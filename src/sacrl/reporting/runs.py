@@ -1,0 +1,222 @@
+"""Run folders as a report sees them: config, overrides, status and metrics rows.
+
+A run folder is any folder holding ``config.yaml`` (sacrl writes it when a run starts) or
+Hydra's ``.hydra/config.yaml`` (a job that failed before sacrl could write its own).
+Runs are grouped by their whole resolved config except the seed and the settings that do
+not change what is learned (progress bar, thread count, loggers, the resume path).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+from sacrl import status as run_status
+from sacrl.metrics import read_metrics
+
+# Top-level keys that differ between the seeds of one experiment, or never change results.
+NOT_GROUPED = ("seed", "resume", "progress", "threads", "logger")
+RETURN = "eval/return_mean"
+EVAL_STATS = {"return_mean", "return_std", "return_min", "return_max", "length_mean"}
+
+
+def _number(text: str) -> float | None:
+    if text is None or text == "":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return None if math.isnan(value) else value
+
+
+def flatten(tree: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(tree, dict):
+        out = {}
+        for key, value in tree.items():
+            out.update(flatten(value, f"{prefix}{key}."))
+        return out
+    if isinstance(tree, list):
+        return {prefix[:-1]: tuple(flatten(v, "").get("", v) for v in tree)}
+    return {prefix[:-1]: tree}
+
+
+@dataclass
+class Run:
+    path: Path
+    config: dict
+    overrides: list[str] | None
+    choices: dict
+    status: dict | None
+    rows: list[dict[str, float | None]] = field(default_factory=list)
+
+    @property
+    def algo(self) -> str:
+        if self.choices.get("algo"):
+            return str(self.choices["algo"])
+        target = str((self.config.get("algo") or {}).get("_target_", "?"))
+        return target.rsplit(".", 1)[-1].removeprefix("make_")
+
+    @property
+    def env(self) -> str:
+        return str(self.choices.get("env") or (self.config.get("env") or {}).get("name", "?"))
+
+    @property
+    def seed(self) -> Any:
+        return self.config.get("seed")
+
+    @property
+    def frames(self) -> int:
+        return int(self.rows[-1]["frames"] or 0) if self.rows else 0
+
+    @property
+    def total_frames(self) -> int:
+        return int(self.config.get("total_frames") or 0)
+
+    @property
+    def evals(self) -> list[dict[str, float | None]]:
+        """Evaluation rows; for a frame evaluated twice (right before and right after an
+        env switch), both rows, in the order they were written."""
+        return [r for r in self.rows if r.get(RETURN) is not None]
+
+    def problem(self) -> str | None:
+        """Why this run is left out of the statistics, or None when it finished."""
+        state = (self.status or {}).get("status")
+        if state == "failed":
+            return f"failed: {self.status.get('error', 'unknown error')}"
+        if state == "interrupted":
+            return f"interrupted at frame {self.frames} of {self.total_frames}"
+        if not self.rows:
+            return "no metrics (did not start)" if state else "no metrics and no status"
+        if self.frames < self.total_frames:
+            how = "still running or killed" if state == "running" else "stopped"
+            return f"did not finish ({how}): frame {self.frames} of {self.total_frames}"
+        if not self.evals:
+            return "finished without any evaluation (eval_every=0?)"
+        return None
+
+    def group_key(self) -> tuple:
+        flat = {
+            k: v for k, v in flatten(self.config).items() if k.split(".", 1)[0] not in NOT_GROUPED
+        }
+        if flat.get("init_from") is not None:  # each seed starts from its own run
+            flat["init_from"] = "set"
+        return tuple(sorted((k, repr(v)) for k, v in flat.items()))
+
+    def label_overrides(self) -> list[str]:
+        """The command line's overrides that say what this experiment is: not the config
+        group choices algo/env (named anyway), not the seed or other NOT_GROUPED keys."""
+        out = []
+        for o in self.overrides or []:
+            key = o.split("=", 1)[0].lstrip("+~")
+            if key in ("algo", "env") or key.split(".", 1)[0] in (*NOT_GROUPED, "hydra"):
+                continue
+            out.append(o)
+        return out
+
+    def extra_eval_keys(self) -> list[str]:
+        """``eval/<key>`` columns beyond the return statistics (success, stair step...)."""
+        keys = []
+        for row in self.evals:
+            for k, v in row.items():
+                if k.startswith("eval/") and k[5:] not in EVAL_STATS and v is not None:
+                    if k not in keys:
+                        keys.append(k)
+        return keys
+
+
+def _load_yaml(path: Path) -> Any:
+    return OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+
+
+def load_run(path: Path) -> Run:
+    hydra_dir = path / ".hydra"
+    config_file = path / "config.yaml"
+    if not config_file.exists():
+        config_file = hydra_dir / "config.yaml"
+    try:
+        config = _load_yaml(config_file)
+    except Exception:  # a config Hydra could not resolve, a torn write
+        config = {}
+    overrides = None
+    if (hydra_dir / "overrides.yaml").exists():
+        overrides = [str(o) for o in _load_yaml(hydra_dir / "overrides.yaml")]
+    choices = {}
+    if (hydra_dir / "hydra.yaml").exists():
+        try:
+            hydra_cfg = OmegaConf.load(hydra_dir / "hydra.yaml")
+            choices = dict(OmegaConf.to_container(hydra_cfg.hydra.runtime.choices))
+        except Exception:
+            choices = {}
+    rows = []
+    if (path / "metrics.csv").exists():
+        rows = [{k: _number(v) for k, v in r.items()} for r in read_metrics(path / "metrics.csv")]
+    return Run(path, config, overrides, choices, run_status.read(path), rows)
+
+
+def is_run_dir(path: Path) -> bool:
+    return (path / "config.yaml").exists() or (path / ".hydra" / "config.yaml").exists()
+
+
+def find_runs(folders: list[str | Path]) -> list[Run]:
+    """Every run folder at or below ``folders`` (a run folder's own subfolders are not
+    searched), in path order."""
+    found: list[Path] = []
+    for folder in folders:
+        folder = Path(folder)
+        if not folder.exists():
+            raise FileNotFoundError(f"{folder}: no such folder")
+        stack = [folder]
+        while stack:
+            here = stack.pop()
+            if is_run_dir(here):
+                found.append(here)
+                continue
+            stack.extend(p for p in here.iterdir() if p.is_dir() and not p.name.startswith("."))
+    return [load_run(p) for p in sorted(set(found))]
+
+
+@dataclass
+class Group:
+    label: str
+    runs: list[Run]  # finished runs, the ones the statistics use
+
+    @property
+    def seeds(self) -> list:
+        return [r.seed for r in self.runs]
+
+
+def group_runs(runs: list[Run]) -> tuple[list[Group], list[str]]:
+    """Finished runs grouped by config, and the settings every group shares. A label names
+    algo and env and what else sets the group apart from the others."""
+    by_key: dict[tuple, list[Run]] = defaultdict(list)
+    for run in runs:
+        by_key[run.group_key()].append(run)
+    extras = {key: _extra(members[0], by_key) for key, members in by_key.items()}
+    shared = [o for o in next(iter(extras.values()), []) if all(o in e for e in extras.values())]
+    groups = []
+    for key, members in by_key.items():
+        own = [o for o in extras[key] if o not in shared]
+        head = f"{members[0].algo} on {members[0].env}"
+        groups.append(Group(head + (f" ({' '.join(own)})" if own else ""), members))
+    return groups, shared
+
+
+def _extra(first: Run, by_key: dict[tuple, list[Run]]) -> list[str]:
+    if first.overrides is not None:
+        return first.label_overrides()
+    # runs made without Hydra: the config values another group of the same algo/env lacks
+    mine = dict(first.group_key())
+    extra = []
+    for key, others in by_key.items():
+        if others[0].algo != first.algo or others[0].env != first.env:
+            continue
+        for k, v in dict(key).items():
+            if mine.get(k) != v and f"{k}={mine.get(k)}" not in extra:
+                extra.append(f"{k}={mine.get(k)}")
+    return extra
