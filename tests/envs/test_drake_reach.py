@@ -1,5 +1,8 @@
 """DrakeReachEnv (issue 5): IK reset, reward against independent kinematics, one-step tracking,
-joint limits, rebuild after an integration failure, TorchRL specs."""
+joint limits, rebuild after an integration failure, TorchRL specs, offscreen rendering and MP4
+videos."""
+
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -184,3 +187,76 @@ def test_tiny_training_run_finishes(algo, tmp_path):
     assert train(cfg, tmp_path)["status"] == "done"
     last = [r for r in read_metrics(tmp_path / "metrics.csv") if r["eval/return_mean"]][-1]
     assert 0.0 <= float(last["eval/is_success"]) <= 1.0 and float(last["eval/distance"]) > 0
+
+
+# Rendering (render_mode="rgb_array", RenderEngineVtk through EGL) and sacrl.video.record.
+W, H = 200, 120
+
+
+@pytest.fixture(scope="module")
+def render_env():
+    env = gym.make(ENV_ID, render_mode="rgb_array", width=W, height=H)
+    yield env
+    env.close()
+
+
+def test_render_metadata_and_frame(render_env) -> None:
+    assert DrakeReachEnv.metadata["render_modes"] == ["rgb_array"]
+    assert DrakeReachEnv.metadata["render_fps"] == round(1 / PLAN_DURATION) == 10
+    render_env.reset(seed=0)
+    frame = render_env.render()
+    assert frame.shape == (H, W, 3) and frame.dtype == np.uint8
+    assert frame.std() > 10  # not a blank image
+    np.testing.assert_array_equal(render_env.render(), frame)  # same state, same image
+
+
+def test_render_changes_when_the_arm_moves_and_with_the_goal(render_env) -> None:
+    render_env.reset(seed=1)
+    before = render_env.render().astype(int)
+    for _ in range(3):
+        render_env.step(np.full(7, 0.8))
+    moved = render_env.render().astype(int)
+    assert np.mean(np.any(moved != before, axis=-1)) > 0.01  # > 1 % of the pixels changed
+    render_env.unwrapped.goal = render_env.unwrapped.goal + np.array([0.0, 0.3, 0.0])
+    assert np.mean(np.any(render_env.render().astype(int) != moved, axis=-1)) > 0.005
+
+
+def test_without_render_mode_nothing_is_built(env) -> None:
+    assert env.render_mode is None and env._renderer is None
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.render() is None
+
+
+def test_render_mode_does_not_change_the_episode(render_env, env) -> None:
+    """Rendering reads the state only: the same seed and actions give the same observations."""
+    obs_a, _ = render_env.reset(seed=2)
+    obs_b, _ = env.reset(seed=2)
+    np.testing.assert_array_equal(obs_a, obs_b)
+    for action in np.random.default_rng(2).uniform(-1, 1, (3, 7)):
+        render_env.render()
+        np.testing.assert_array_equal(render_env.step(action)[0], env.step(action)[0])
+
+
+def test_video_record_writes_an_mp4_of_the_episode(tmp_path) -> None:
+    """A slow deterministic policy (joint moves of about 0.03 rad a step) that does not reach
+    the goal from seed 3 within 6 steps: the episode is the full 6 steps, 7 frames."""
+    import imageio.v3 as iio
+    import torch
+    from omegaconf import OmegaConf
+    from tensordict.nn import TensorDictModule
+
+    from sacrl.video import record
+
+    env_cfg = OmegaConf.load(Path(__file__).parents[2] / "conf" / "env" / "drake_reach.yaml")
+    env_cfg.max_episode_steps = steps = 6
+    torch.manual_seed(0)
+    linear = torch.nn.Linear(20, 7)
+    with torch.no_grad():
+        linear.weight.mul_(0.01)
+        linear.bias.fill_(0.15)
+    policy = TensorDictModule(linear, in_keys=["observation"], out_keys=["action"])
+    path, ret, n_frames = record(env_cfg, policy, 3, tmp_path / "drake.mp4", W, H)
+    assert n_frames == steps + 1 and ret < 0
+    video = iio.imread(path)
+    assert video.shape == (steps + 1, H, W, 3) and video.dtype == np.uint8
+    assert np.abs(video[-1].astype(int) - video[0]).mean() > 0.5  # the arm moved

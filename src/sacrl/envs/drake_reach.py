@@ -27,6 +27,20 @@ fails to integrate is rebuilt from scratch (report 002: resetting it is not enou
 episode ends truncated and ``info["sim_failures"]`` counts the failures of this env.
 
 pydrake is imported only when the env is built, so registering it costs nothing.
+
+Rendering (``render_mode="rgb_array"``, ``width``/``height`` in pixels, for ``sacrl.video``):
+Drake's own ``RenderEngineVtk`` with the EGL backend, a fixed offscreen ``ColorRenderCamera``.
+The route is Drake's renderer rather than a matplotlib stick figure because it works headless
+here (EGL needs no X display; the GLX backend fails without one, hence EGL named explicitly),
+draws the URDF's own link geometry with depth and shading, and is fast on the CPU (Mesa):
+about 7 ms a 320x240 frame and 17-20 ms a 480x360 one, measured on a 2-core machine busy
+with other work (the first frame of an env about 0.1-0.2 s more). It draws a second,
+kinematic-only plant of the same URDF (no dynamics, no reward: ``render`` copies the
+simulated joint positions into it), so the simulated diagram has no SceneGraph, hence no
+contact and no rendering cost in ``step``. The picture: the arm, a small blue sphere at the
+end effector, the goal as a small green sphere inside a translucent green sphere of radius
+``success_tolerance`` (the end-effector marker inside it = reached), and a grey floor.
+Without ``render_mode`` nothing of this is built.
 """
 
 from __future__ import annotations
@@ -54,6 +68,11 @@ IK_TRIES = 5
 # An elbow-up posture with the end effector near the workspace centre, (0.62, 0, 0.42):
 # the IK posture cost pulls towards it and the first IK guess starts from it.
 NOMINAL_Q = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 1.0, 0.0])
+# Rendering: a fixed camera in front of the arm and to its right, aimed at the workspace.
+CAMERA_EYE = np.array([1.35, -1.05, 0.95])
+CAMERA_TARGET = np.array([0.3, 0.0, 0.4])
+CAMERA_FOV_Y = np.pi / 4  # rad
+RENDER_WIDTH, RENDER_HEIGHT = 480, 360
 
 
 def _require_pydrake() -> None:
@@ -140,10 +159,96 @@ def _build_sim() -> _Sim:
     )
 
 
+def _look_at(eye: np.ndarray, target: np.ndarray) -> Any:
+    """Camera pose in the world; Drake's camera frame has +z forward, +x right, +y down."""
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    forward = (target - eye) / np.linalg.norm(target - eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    down = np.cross(forward, right)
+    return RigidTransform(RotationMatrix(np.column_stack([right, down, forward])), eye)
+
+
+class _Renderer:
+    """Offscreen RenderEngineVtk (EGL) view of a kinematic copy of the arm plus markers."""
+
+    def __init__(self, width: int, height: int, success_tolerance: float) -> None:
+        from pydrake.geometry import (
+            Box,
+            ClippingRange,
+            ColorRenderCamera,
+            LightParameter,
+            MakeRenderEngineVtk,
+            RenderCameraCore,
+            RenderEngineVtkParams,
+            Sphere,
+        )
+        from pydrake.math import RigidTransform
+        from pydrake.multibody.parsing import Parser
+        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+        from pydrake.multibody.tree import SpatialInertia
+        from pydrake.systems.framework import DiagramBuilder
+        from pydrake.systems.sensors import CameraInfo
+
+        if width <= 0 or height <= 0:
+            raise ValueError(f"width and height must be > 0: {width}, {height}")
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+        (self._arm,) = Parser(plant).AddModels(str(URDF_PATH))
+        markers = plant.AddModelInstance("markers")
+        goal = plant.AddRigidBody("goal", markers, SpatialInertia.SolidSphereWithMass(1.0, 0.02))
+        plant.RegisterVisualGeometry(
+            goal, RigidTransform(), Sphere(0.02), "goal", np.array([0.1, 0.8, 0.1, 1.0])
+        )
+        plant.RegisterVisualGeometry(
+            goal, RigidTransform(), Sphere(success_tolerance), "goal_tolerance",
+            np.array([0.1, 0.8, 0.1, 0.25]),
+        )  # fmt: skip
+        plant.RegisterVisualGeometry(
+            plant.GetBodyByName(EE_FRAME), RigidTransform(), Sphere(0.045), "ee",
+            np.array([0.1, 0.3, 1.0, 1.0]),
+        )  # fmt: skip
+        plant.RegisterVisualGeometry(
+            plant.world_body(), RigidTransform([0.3, 0.0, -0.005]), Box(2.4, 2.4, 0.01),
+            "floor", np.array([0.85, 0.85, 0.8, 1.0]),
+        )  # fmt: skip
+        plant.Finalize()
+        # A headlight plus a light from above, so the floor is not dark at a grazing angle.
+        lights = [
+            LightParameter(type="directional", frame="camera", direction=[0, 0, 1], intensity=0.6),
+            LightParameter(
+                type="directional", frame="world", direction=[0.3, 0.4, -1], intensity=0.6
+            ),
+        ]
+        params = RenderEngineVtkParams(backend="EGL", lights=lights)
+        scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(params))
+        self._diagram = builder.Build()
+        self._context = self._diagram.CreateDefaultContext()
+        self._plant, self._scene_graph, self._goal = plant, scene_graph, goal
+        self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
+        self._sg_context = scene_graph.GetMyContextFromRoot(self._context)
+        core = RenderCameraCore(
+            "vtk", CameraInfo(int(width), int(height), CAMERA_FOV_Y), ClippingRange(0.05, 10.0),
+            RigidTransform(),
+        )  # fmt: skip
+        self._camera = ColorRenderCamera(core, False)
+        self._X_WC = _look_at(CAMERA_EYE, CAMERA_TARGET)
+
+    def render(self, q: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        from pydrake.math import RigidTransform
+
+        self._plant.SetPositions(self._plant_context, self._arm, q)
+        self._plant.SetFreeBodyPose(self._plant_context, self._goal, RigidTransform(goal))
+        query = self._scene_graph.get_query_output_port().Eval(self._sg_context)
+        image = query.RenderColorImage(self._camera, self._scene_graph.world_frame_id(), self._X_WC)
+        return np.ascontiguousarray(np.asarray(image.data)[..., :3], dtype=np.uint8)
+
+
 class DrakeReachEnv(gym.Env):
     """Move the arm's end effector to a goal with relative joint moves (report 002)."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": int(round(1.0 / PLAN_DURATION))}
 
     def __init__(
         self,
@@ -153,8 +258,13 @@ class DrakeReachEnv(gym.Env):
         workspace_low: Sequence[float] = (0.4, -0.3, 0.2),
         workspace_high: Sequence[float] = (0.7, 0.3, 0.6),
         respect_velocity_limits: bool = True,
+        render_mode: str | None = None,
+        width: int = RENDER_WIDTH,
+        height: int = RENDER_HEIGHT,
     ) -> None:
         _require_pydrake()
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if max_val <= 0 or success_tolerance <= 0:
             raise ValueError(
                 f"max_val, success_tolerance must be > 0: {max_val}, {success_tolerance}"
@@ -179,6 +289,21 @@ class DrakeReachEnv(gym.Env):
         self.start_position = np.zeros(3)
         self.goal = np.zeros(3)
         self._fail_next: str | None = None
+        self.render_mode = render_mode
+        self._renderer = None
+        if render_mode == "rgb_array":
+            self._renderer = _Renderer(width, height, self.success_tolerance)
+
+    def render(self) -> np.ndarray | None:
+        """The current pose as an (height, width, 3) uint8 image; None without render_mode."""
+        if self._renderer is None:
+            gym.logger.warn("render() without render_mode='rgb_array' returns None")
+            return None
+        return self._renderer.render(self.joint_positions(), self.goal)
+
+    def close(self) -> None:
+        self._renderer = None
+        super().close()
 
     def joint_positions(self) -> np.ndarray:
         return self._sim.plant.GetPositions(self._sim.plant_context).copy()
