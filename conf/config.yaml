@@ -19,6 +19,9 @@ buffer_size: 1000000
 log_every: 1000            # a row of metrics.csv
 eval_every: 2500           # deterministic evaluation (also a row)
 eval_episodes: 10
+eval_video: false          # also one MP4 of the deterministic policy per evaluation, in
+                           # videos/ (and in the wandb run with logger=wandb)
+video_size: [320, 240]     # width, height of those videos
 ckpt_every: 10000          # ckpt/last.pt (also written at the end and on Ctrl-C/SIGTERM)
 
 env_workers: 1             # training env copies: 1 = in this process; N > 1 = a TorchRL

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import os
 import sys
 from pathlib import Path
 
@@ -59,7 +58,9 @@ def grid_threads(launcher: DictConfig) -> int | None:
     n_jobs = launcher.get("n_jobs") if launcher is not None else None
     if n_jobs is None:
         return None
-    cores = os.cpu_count() or 1
+    from sacrl.run import usable_cores
+
+    cores = usable_cores()
     n_jobs = cores if int(n_jobs) < 0 else int(n_jobs)
     return max(1, cores // max(1, n_jobs))
 

@@ -26,7 +26,14 @@ from sacrl.envs import make_env, plain
 from sacrl.evaluate import evaluate
 from sacrl.offpolicy import Counters, crossed
 from sacrl.population import Result, make_pool
-from sacrl.run import EVAL_SEED_OFFSET, Sink, init_from, seed_everything, set_threads
+from sacrl.run import (
+    EVAL_SEED_OFFSET,
+    Sink,
+    eval_render_size,
+    init_from,
+    seed_everything,
+    set_threads,
+)
 from sacrl.validate import validate
 
 log = logging.getLogger("sacrl")
@@ -106,6 +113,7 @@ class EvolutionLoop:
         """The mean policy (no noise, frozen observation statistics), as the off-policy loop."""
         s = self.s
         stats = evaluate(self.eval_env, self.algo.policy, s.eval_episodes, s.eval_seed, s.info_keys)
+        self.sink.eval_video(self.eval_env, self.algo.policy, self.counters.frames)
         if stats["eval/return_mean"] > self.best_return:
             self.best_return = stats["eval/return_mean"]
             ckpt.save_atomic(
@@ -140,7 +148,9 @@ def resolve_workers(algo_cfg) -> int:
 
 
 def build_loop(cfg: DictConfig, run_dir: Path, sink) -> EvolutionLoop:
-    eval_env = make_env(cfg.env, seed=cfg.seed + EVAL_SEED_OFFSET, device="cpu")
+    eval_env = make_env(
+        cfg.env, seed=cfg.seed + EVAL_SEED_OFFSET, device="cpu", render_size=eval_render_size(cfg)
+    )
     algo = instantiate(cfg.algo, _convert_="all")(eval_env, device="cpu")
     a = cfg.algo
     env_cfg = plain(cfg.env)

@@ -68,6 +68,11 @@ class WandbLogger:
     def log(self, row: Mapping[str, float], step: int) -> None:
         self.run.log({k: v for k, v in row.items() if v is not None}, step=step)
 
+    def log_video(self, path: Path, step: int) -> None:
+        import wandb
+
+        self.run.log({"eval/video": wandb.Video(str(path), format="mp4")}, step=step)
+
     def close(self) -> None:
         self.run.finish()
 

@@ -179,6 +179,7 @@ class OffPolicyLoop:
     def evaluate(self) -> dict[str, float]:
         s = self.s
         stats = evaluate(self.eval_env, self.algo.policy, s.eval_episodes, s.eval_seed, s.info_keys)
+        self.sink.eval_video(self.eval_env, self.algo.policy, self.counters.frames)
         if stats["eval/return_mean"] > self.best_return:
             self.best_return = stats["eval/return_mean"]
             ckpt.save_atomic(

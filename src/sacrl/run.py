@@ -47,6 +47,8 @@ class Sink:
         self.loggers = make_loggers(config.get("logger"), run_dir, config)
         self.bar = Progress(cfg.total_frames, initial_frames, cfg.get("progress", "auto"))
         self.last_eval: float | None = None
+        self.video_dir = run_dir / "videos" if cfg.get("eval_video") else None
+        self.video_seed = cfg.seed + EVAL_SEED_OFFSET
 
     def row(self, row: dict) -> None:
         self.metrics.log(row)
@@ -62,6 +64,21 @@ class Sink:
                 self.bar.bar.write(msg)
             else:
                 log.info(msg)
+
+    def eval_video(self, env, policy, frames: int) -> None:
+        """With ``eval_video=true``: one deterministic episode of the evaluation env (made
+        with ``eval_render_size``) as ``videos/eval_<frames>.mp4``, also sent to the
+        loggers that take videos (wandb). Evaluation reseeds its env, so this extra
+        episode changes no later evaluation."""
+        if self.video_dir is None:
+            return
+        from sacrl.video import record_rollout
+
+        path = self.video_dir / f"eval_{frames:09d}.mp4"
+        path, _, _ = record_rollout(env, policy, self.video_seed, path)
+        for logger in self.loggers:
+            if hasattr(logger, "log_video"):
+                logger.log_video(path, step=frames)
 
     def progress(self, frames: int, eval_return: float | None) -> None:
         self.bar.update(frames, eval_return)
@@ -79,8 +96,21 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
+def usable_cores() -> int:
+    """The cores this process may run on (a SLURM or taskset allocation, not the node's)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def set_threads(threads: int | None) -> None:
-    torch.set_num_threads(int(threads) if threads else (os.cpu_count() or 1))
+    torch.set_num_threads(int(threads) if threads else usable_cores())
+
+
+def eval_render_size(cfg: DictConfig) -> tuple[int, int] | None:
+    """(width, height) for the evaluation env when evaluation videos are on."""
+    return tuple(cfg.get("video_size") or (320, 240)) if cfg.get("eval_video") else None
 
 
 def make_schedule(cfg: DictConfig) -> Schedule:
@@ -100,16 +130,16 @@ def make_schedule(cfg: DictConfig) -> Schedule:
 
 
 def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
-    return TensorDictReplayBuffer(
-        storage=LazyTensorStorage(cfg.buffer_size, device=device)
-    )
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size, device=device))
 
 
 def build_loop(cfg: DictConfig, run_dir: Path, sink, frames_done: int = 0) -> OffPolicyLoop:
     device = torch.device(cfg.device)
     env_cfg = start_config(cfg.env)  # every leg working until a scheduled switch
     train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.get("env_workers", 1))
-    eval_env = make_env(env_cfg, seed=cfg.seed + EVAL_SEED_OFFSET, device="cpu")
+    eval_env = make_env(
+        env_cfg, seed=cfg.seed + EVAL_SEED_OFFSET, device="cpu", render_size=eval_render_size(cfg)
+    )
     # Shapes from the unbatched eval env: a ParallelEnv's specs lead with the worker dim.
     algo = instantiate(cfg.algo, _convert_="all")(eval_env, device=device)
     collector = Collector(

@@ -1,8 +1,10 @@
 """MP4 videos of the deterministic policy, rendered offscreen on the CPU.
 
-The video env is the run's own gymnasium env (same id and kwargs, so the same reward and
-the same disabled legs) made with ``render_mode="rgb_array"``; MuJoCo renders through EGL
-(``MUJOCO_GL=egl``, set here unless the user chose another backend).
+A video is an episode of the run's own TorchRL env built with ``render_size`` (the same
+gymnasium id and kwargs, so the same reward and the same disabled legs), its frames taken
+from the gymnasium env's ``render()`` after the reset and after every step. MuJoCo renders
+through EGL (``MUJOCO_GL=egl``, set here unless the user chose another backend); the Drake
+env renders without MuJoCo (see its module).
 """
 
 from __future__ import annotations
@@ -14,43 +16,41 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-
-from sacrl.envs import plain
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 WIDTH, HEIGHT = 480, 360
+MAX_STEPS = 100_000  # a safety net: episodes end through the env's own time limit
 
 
-def make_render_env(env_cfg: Mapping[str, Any], width: int = WIDTH, height: int = HEIGHT):
-    import gymnasium as gym
-
-    import sacrl.envs  # noqa: F401  (registers the sacrl/ ids)
-
-    kwargs = dict(plain(env_cfg.get("kwargs") or {}))
-    if env_cfg.get("max_episode_steps"):
-        kwargs["max_episode_steps"] = int(env_cfg["max_episode_steps"])
-    return gym.make(env_cfg["id"], render_mode="rgb_array", width=width, height=height, **kwargs)
+def gym_env(env):
+    """The gymnasium env (with its wrappers) under sacrl's TorchRL env."""
+    return env.base_env._env
 
 
-def act(policy, obs: np.ndarray) -> np.ndarray:
-    td = TensorDict({"observation": torch.as_tensor(obs, dtype=torch.float32)}, [])
+def record_rollout(env, policy, seed: int, path: str | Path) -> tuple[Path, float, int]:
+    """One deterministic episode of ``env`` (made with ``render_size``) from ``seed``, written
+    to ``path``: (path, return, frame count = steps + 1)."""
+    raw = gym_env(env)
+    if raw.render_mode != "rgb_array":
+        raise ValueError("record_rollout needs an env made with make_env(..., render_size=...)")
+    env.set_seed(int(seed))
+    td = env.reset()
+    frames = [raw.render()]
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        return policy(td)["action"].numpy()
-
-
-def record_episode(env, policy, seed: int) -> tuple[list[np.ndarray], float]:
-    """One episode's frames (the reset state first) and its return."""
-    obs, _ = env.reset(seed=int(seed))
-    frames, total, done = [env.render()], 0.0, False
-    while not done:
-        obs, reward, terminated, truncated, _ = env.step(act(policy, obs))
-        frames.append(env.render())
-        total += float(reward)
-        done = terminated or truncated
-    return frames, total
+        out = env.rollout(
+            MAX_STEPS,
+            policy,
+            tensordict=td,
+            auto_reset=False,
+            break_when_any_done=True,
+            callback=lambda *_: frames.append(raw.render()),
+        )
+    frames.append(raw.render())  # the rollout calls back after every step but the last
+    total = float(out["next", "episode_reward"][-1].sum())
+    fps = int(round(raw.metadata.get("render_fps") or 30))
+    return write_mp4(frames, path, fps), total, len(frames)
 
 
 def write_mp4(frames: list[np.ndarray], path: str | Path, fps: int) -> Path:
@@ -65,17 +65,19 @@ def write_mp4(frames: list[np.ndarray], path: str | Path, fps: int) -> Path:
     return path
 
 
-def fps_of(env) -> int:
-    return int(round(env.metadata.get("render_fps") or 30))
-
-
 def record(
-    env_cfg, policy, seed: int, path: str | Path, width: int = WIDTH, height: int = HEIGHT
+    env_cfg: Mapping[str, Any],
+    policy,
+    seed: int,
+    path: str | Path,
+    width: int = WIDTH,
+    height: int = HEIGHT,
 ) -> tuple[Path, float, int]:
-    """Render one deterministic episode to ``path``: (path, return, frame count)."""
-    env = make_render_env(env_cfg, width, height)
+    """Build a rendering env from ``env_cfg`` and record one episode: (path, return, frames)."""
+    from sacrl.envs import make_env
+
+    env = make_env(env_cfg, seed=seed, render_size=(width, height))
     try:
-        frames, total = record_episode(env, policy, seed)
-        return write_mp4(frames, path, fps_of(env)), total, len(frames)
+        return record_rollout(env, policy, seed, path)
     finally:
         env.close()

@@ -62,17 +62,25 @@ class ScalarInfoReader(default_info_dict_reader):
 
 
 def make_env(
-    env_cfg: Mapping[str, Any], seed: int, device: str | torch.device = "cpu"
+    env_cfg: Mapping[str, Any],
+    seed: int,
+    device: str | torch.device = "cpu",
+    render_size: tuple[int, int] | None = None,
 ) -> TransformedEnv:
     """Build the TorchRL env described by ``env_cfg`` (``id``, ``kwargs``), seeded with ``seed``.
 
     Transforms: float32 observations, a step counter (episode length, truncation kept) and
     the episode return summed into ``episode_reward``. ``env_cfg.info_keys`` (a mapping
     key -> per-episode reduction) names the step infos copied into the tensordict.
+    ``render_size=(width, height)`` makes the gymnasium env with ``render_mode="rgb_array"``
+    (videos, see ``sacrl.video``); rendering never changes the dynamics.
     """
     kwargs = dict(plain(env_cfg.get("kwargs") or {}))
     if env_cfg.get("max_episode_steps"):
         kwargs["max_episode_steps"] = int(env_cfg["max_episode_steps"])
+    if render_size is not None:
+        kwargs.update(render_mode="rgb_array", width=int(render_size[0]))
+        kwargs["height"] = int(render_size[1])
     base = GymEnv(env_cfg["id"], device=device, **kwargs)
     if env_cfg.get("info_keys"):
         base.set_info_dict_reader(ScalarInfoReader(env_cfg["info_keys"]))
