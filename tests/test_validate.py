@@ -22,6 +22,7 @@ BAD = [
     ("init_random_frames=5000", "init_random_frames=5000"),  # budget is 300
     ("device=tpu", "device='tpu'"),
     ("device=cuda:7", "device='cuda:7'"),
+    ("video_size=[0,240]", "video_size=[0, 240]"),
 ]
 
 

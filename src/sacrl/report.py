@@ -161,11 +161,11 @@ class Document:
 
 def make_report(folders: list[str | Path], out: str | Path) -> dict:
     """Write the report of ``folders`` into ``out``; returns what it computed."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     runs = find_runs(folders)
     if not runs:
         raise FileNotFoundError(f"no run folders under {', '.join(map(str, folders))}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     done = [r for r in runs if r.problem() is None]
     left_out = [r for r in runs if r.problem() is not None]
     groups, shared = group_runs(done)

@@ -158,3 +158,14 @@ def validate(cfg: DictConfig) -> None:
     _check(impl in (None, "fused", "torchrl"), "algo.impl", impl, "use fused or torchrl")
     check_device(str(cfg.device))
     validate_env(cfg)
+    validate_video(cfg)
+
+
+def validate_video(cfg: DictConfig) -> None:
+    on = cfg.get("eval_video", False)
+    _check(isinstance(on, bool), "eval_video", on, "true or false")
+    size = cfg.get("video_size")
+    if on or size is not None:
+        ok = size is not None and len(size) == 2 and all(_positive_int(v) for v in size)
+        shown = list(size) if size is not None else None
+        _check(ok, "video_size", shown, "two integers >= 1: [width, height]")

@@ -1,0 +1,116 @@
+"""``sacrl.report`` on run folders written by hand: statistics, switches, left-out runs."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from sacrl.report import main, make_report
+from sacrl.reporting import stats
+from sacrl.reporting.runs import find_runs
+from sacrl.reporting.switch import find_switch
+
+
+def write_run(path, seed, evals, total=None, status="done", algo="sac", legs=None, extra=None):
+    """A run folder: config.yaml, metrics.csv with one eval row per (frames, return)."""
+    path.mkdir(parents=True)
+    frames = [f for f, _ in evals]
+    cfg = {
+        "seed": seed,
+        "total_frames": total or frames[-1],
+        "algo": {"_target_": f"sacrl.algos.{algo}.make_{algo}", "lr": 3e-4},
+        "env": {"name": "ant", "id": "sacrl/AntLegs-v0"},
+        "threads": 1,
+    }
+    OmegaConf.save(OmegaConf.create(cfg), path / "config.yaml")
+    columns = ["frames", "wall_s", "eval/return_mean", "working_legs", "eval/stair_step"]
+    with open(path / "metrics.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
+        for i, (fr, ret) in enumerate(evals):
+            lg = "" if legs is None else legs[i]
+            ex = "" if extra is None else extra[i]
+            w.writerow([fr, fr / 100, ret, lg, ex])
+    (path / "status.json").write_text(json.dumps({"status": status}))
+    return path
+
+
+def test_iqm_and_bootstrap():
+    assert stats.iqm([1, 2, 3, 4]) is None
+    assert stats.iqm([10, 1, 2, 3, -50]) == pytest.approx(2.0)  # middle three of five
+    assert stats.iqm(range(8)) == pytest.approx(np.mean([2, 3, 4, 5]))
+    lo, hi = stats.bootstrap_ci([1.0, 2.0, 3.0, 4.0])
+    assert 1.0 <= lo < 2.5 < hi <= 4.0
+    assert stats.bootstrap_ci([1.0, 2.0, 3.0, 4.0]) == (lo, hi)  # seeded: same report twice
+    assert stats.bootstrap_ci([5.0]) == (5.0, 5.0)
+
+
+def test_curves_on_a_common_axis_do_not_extrapolate():
+    a = (np.array([0.0, 10.0]), np.array([0.0, 10.0]))
+    b = (np.array([0.0, 5.0]), np.array([2.0, 4.0]))
+    grid, values = stats.on_common_axis([a, b])
+    assert grid.tolist() == [0.0, 5.0, 10.0]
+    assert values[0].tolist() == [0.0, 5.0, 10.0]
+    assert values[1, :2].tolist() == [2.0, 4.0] and np.isnan(values[1, 2])
+
+
+def test_groups_finals_iqm_and_left_out_runs(tmp_path):
+    for seed, final in enumerate([100.0, 200.0, 300.0, 400.0, 1000.0]):
+        write_run(tmp_path / f"sac{seed}", seed, [(500, 0.0), (1000, final)])
+    write_run(tmp_path / "td3_0", 0, [(500, 1.0), (1000, 2.0)], algo="td3")
+    write_run(tmp_path / "dead", 3, [(500, 1.0)], total=1000, status="running", algo="td3")
+    write_run(tmp_path / "bad", 4, [(500, 1.0)], total=1000, status="failed", algo="td3")
+    (tmp_path / "bad" / "status.json").write_text(
+        json.dumps({"status": "failed", "error": "ValueError: boom"})
+    )
+    record = make_report([tmp_path], tmp_path / "out")
+    groups = {g["group"]: g for g in record["groups"]}
+    assert set(groups) == {"sac on ant", "td3 on ant"}
+    sac = groups["sac on ant"]
+    assert sac["n"] == 5 and sac["mean"] == pytest.approx(400.0)
+    assert sac["iqm"] == pytest.approx(300.0)  # 200, 300, 400
+    assert sac["std"] == pytest.approx(np.std([100, 200, 300, 400, 1000], ddof=1))
+    assert groups["td3 on ant"]["n"] == 1
+    why = {r["run"].rsplit("/", 1)[-1]: r["why"] for r in record["left_out"]}
+    assert set(why) == {"dead", "bad"}
+    assert "did not finish" in why["dead"] and "frame 500 of 1000" in why["dead"]
+    assert "boom" in why["bad"]
+    text = (tmp_path / "out" / "report.md").read_text()
+    assert "Runs left out" in text and "boom" in text
+
+
+def test_leg_switch_drop_and_recovery(tmp_path):
+    evals = [(1000, 500.0), (2000, 1000.0), (2000, 200.0), (3000, 800.0), (4000, 950.0)]
+    legs = [4, 4, 3, 3, 3]
+    run = write_run(tmp_path / "r", 0, evals, legs=legs)
+    (r,) = find_runs([run])
+    sw = find_switch(r)
+    assert (sw.frames, sw.before, sw.after, sw.drop) == (2000, 1000.0, 200.0, 800.0)
+    assert sw.recovery_frames == 2000  # 950 >= 90% of 1000 at frame 4000
+    record = make_report([run], tmp_path / "out")
+    assert record["switches"][0]["frames to 90% of before"] == "2000"
+
+
+def test_never_recovered_and_env_keys(tmp_path):
+    evals = [(1000, 10.0), (1000, 1.0), (2000, 5.0)]
+    run = write_run(tmp_path / "r", 0, evals, legs=[4, 3, 3], extra=[1, 2, 4])
+    (r,) = find_runs([run])
+    assert find_switch(r).recovery_frames is None
+    make_report([run], tmp_path / "out")
+    text = (tmp_path / "out" / "report.md").read_text()
+    assert "not recovered" in text
+    assert "eval/stair_step" in text and (tmp_path / "out" / "eval_stair_step.png").exists()
+
+
+def test_single_run_report_and_cli_errors(tmp_path, capsys):
+    run = write_run(tmp_path / "one", 0, [(100, -5.0), (200, -4.0)])
+    assert main([str(run)]) == 0
+    assert (run / "report.md").exists() and (run / "return_frames.png").exists()
+    assert main([str(tmp_path / "missing")]) == 2
+    assert "no such folder" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    assert main([str(tmp_path / "empty")]) == 2
