@@ -64,7 +64,7 @@ class Run:
 
     @property
     def env(self) -> str:
-        return str(self.choices.get("env") or (self.config.get("env") or {}).get("name", "?"))
+        return str((self.config.get("env") or {}).get("name") or self.choices.get("env", "?"))
 
     @property
     def seed(self) -> Any:
