@@ -114,3 +114,17 @@ def test_single_run_report_and_cli_errors(tmp_path, capsys):
     assert "no such folder" in capsys.readouterr().err
     (tmp_path / "empty").mkdir()
     assert main([str(tmp_path / "empty")]) == 2
+
+
+def test_a_setting_added_to_sacrl_between_runs_does_not_split_a_group(tmp_path):
+    old = write_run(tmp_path / "old", 0, [(100, -5.0)])
+    new = write_run(tmp_path / "new", 1, [(100, -4.0)])
+    cfg = OmegaConf.load(new / "config.yaml")
+    cfg.eval_video = False  # a key the older run's config does not have
+    OmegaConf.save(cfg, new / "config.yaml")
+    other = write_run(tmp_path / "other", 2, [(100, -3.0)])
+    cfg = OmegaConf.load(other / "config.yaml")
+    cfg.algo.lr = 1e-3  # a real difference
+    OmegaConf.save(cfg, other / "config.yaml")
+    groups = {g["group"]: g["n"] for g in make_report([old, new, other], tmp_path / "o")["groups"]}
+    assert groups == {"sac on ant (algo.lr=0.0003)": 2, "sac on ant (algo.lr=0.001)": 1}

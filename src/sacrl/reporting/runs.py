@@ -59,8 +59,11 @@ class Run:
     def algo(self) -> str:
         if self.choices.get("algo"):
             return str(self.choices["algo"])
-        target = str((self.config.get("algo") or {}).get("_target_", "?"))
-        return target.rsplit(".", 1)[-1].removeprefix("make_")
+        # sacrl.algos.<module>.<factory>: the module is the algo's name (sac, sac_v, td3, es)
+        parts = str((self.config.get("algo") or {}).get("_target_", "?")).split(".")
+        if len(parts) > 3 and parts[:2] == ["sacrl", "algos"]:
+            return parts[2]
+        return parts[-1].removeprefix("make_")
 
     @property
     def env(self) -> str:
@@ -100,13 +103,19 @@ class Run:
             return "finished without any evaluation (eval_every=0?)"
         return None
 
-    def group_key(self) -> tuple:
+    def settings(self) -> dict[str, str]:
+        """The flattened config that makes the experiment (NOT_GROUPED keys left out)."""
         flat = {
-            k: v for k, v in flatten(self.config).items() if k.split(".", 1)[0] not in NOT_GROUPED
+            k: repr(v)
+            for k, v in flatten(self.config).items()
+            if k.split(".", 1)[0] not in NOT_GROUPED
         }
-        if flat.get("init_from") is not None:  # each seed starts from its own run
+        if flat.get("init_from", "None") != "None":  # each seed starts from its own run
             flat["init_from"] = "set"
-        return tuple(sorted((k, repr(v)) for k, v in flat.items()))
+        return flat
+
+    def group_key(self, ignored: frozenset = frozenset()) -> tuple:
+        return tuple(sorted((k, v) for k, v in self.settings().items() if k not in ignored))
 
     def label_overrides(self) -> list[str]:
         """The command line's overrides that say what this experiment is: not the config
@@ -194,10 +203,11 @@ class Group:
 def group_runs(runs: list[Run]) -> tuple[list[Group], list[str]]:
     """Finished runs grouped by config, and the settings every group shares. A label names
     algo and env and what else sets the group apart from the others."""
+    ignored = schema_changes(runs)
     by_key: dict[tuple, list[Run]] = defaultdict(list)
     for run in runs:
-        by_key[run.group_key()].append(run)
-    extras = {key: _extra(members[0], by_key) for key, members in by_key.items()}
+        by_key[run.group_key(ignored)].append(run)
+    extras = {key: _extra(key, members[0], by_key) for key, members in by_key.items()}
     shared = [o for o in next(iter(extras.values()), []) if all(o in e for e in extras.values())]
     groups = []
     for key, members in by_key.items():
@@ -207,16 +217,28 @@ def group_runs(runs: list[Run]) -> tuple[list[Group], list[str]]:
     return groups, shared
 
 
-def _extra(first: Run, by_key: dict[tuple, list[Run]]) -> list[str]:
+def schema_changes(runs: list[Run]) -> frozenset:
+    """Keys that only some runs have, with one value wherever they appear: settings added to
+    sacrl between the runs (older runs lack them), which do not tell experiments apart."""
+    values: dict[str, set] = defaultdict(set)
+    count: dict[str, int] = defaultdict(int)
+    for run in runs:
+        for k, v in run.settings().items():
+            values[k].add(v)
+            count[k] += 1
+    return frozenset(k for k in values if count[k] < len(runs) and len(values[k]) == 1)
+
+
+def _extra(key: tuple, first: Run, by_key: dict[tuple, list[Run]]) -> list[str]:
     if first.overrides is not None:
         return first.label_overrides()
     # runs made without Hydra: the config values another group of the same algo/env lacks
-    mine = dict(first.group_key())
+    mine = dict(key)
     extra = []
-    for key, others in by_key.items():
-        if others[0].algo != first.algo or others[0].env != first.env:
+    for other, members in by_key.items():
+        if members[0].algo != first.algo or members[0].env != first.env:
             continue
-        for k, v in dict(key).items():
+        for k, v in dict(other).items():
             if mine.get(k) != v and f"{k}={mine.get(k)}" not in extra:
                 extra.append(f"{k}={mine.get(k)}")
     return extra
