@@ -145,6 +145,10 @@ def summary() -> str:
         "`python bench/learning.py --jobs 2` (one torch thread per run, two runs at a "
         "time on 2 cores; wall time per run includes evaluation)",
         "",
+        "Cells: mean +- population std over seeds of the deterministic evaluation return "
+        "(10 episodes). Wall times are not a speed benchmark: the runs shared the 2 cores "
+        "with each other and often with test suites (see bench/results/throughput.md).",
+        "",
         "| tool | algo | seeds | "
         + " | ".join(f"{p // 1000}k" for p in POINTS)
         + " | wall s (median) |",
@@ -162,9 +166,44 @@ def summary() -> str:
             cells.append(f"{statistics.mean(vals):.2f} +- {sd:.2f}" if vals else "-")
         wall = statistics.median(r["wall_s"] for r in mine)
         lines.append(f"| {tool} | {algo} | {len(mine)} | " + " | ".join(cells) + f" | {wall:.0f} |")
+    lines += ["", *verdicts(runs)]
     text = "\n".join(lines) + "\n"
     (RESULTS / "learning.md").write_text(text)
     return text
+
+
+def mean_at(runs: list[dict], tool: str, algo: str, point: int) -> float | None:
+    vals = [dict(map(tuple, r["curve"])).get(point) for r in runs]
+    vals = [v for r, v in zip(runs, vals, strict=True) if r["tool"] == tool and r["algo"] == algo]
+    vals = [v for v in vals if v is not None]
+    return statistics.mean(vals) if vals else None
+
+
+def verdicts(runs: list[dict]) -> list[str]:
+    """Issue 3's targets, checked on the means: better than -4.5 at 50k for sac and td3,
+    and no worse than Stable-Baselines3 at each point."""
+    out = ["Targets (on the means over seeds):"]
+    for algo in ("sac", "td3"):
+        ours, theirs = mean_at(runs, "sacrl", algo, 50_000), mean_at(runs, "sb3", algo, 50_000)
+        if ours is None:
+            continue
+        out.append(
+            f"- {algo} at 50k: {ours:.2f} (target > -4.50): {'met' if ours > -4.5 else 'NOT met'}"
+        )
+        worse = [
+            p
+            for p in POINTS
+            if (mean_at(runs, "sacrl", algo, p) or -1e9) < (mean_at(runs, "sb3", algo, p) or -1e9)
+        ]
+        out.append(
+            f"- {algo} no worse than SB3 at {', '.join(f'{p // 1000}k' for p in POINTS)}: "
+            + (
+                "met"
+                if not worse and theirs is not None
+                else "NOT met at " + ", ".join(f"{p // 1000}k" for p in worse)
+            )
+        )
+    return out
 
 
 def main() -> None:
