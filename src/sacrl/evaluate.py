@@ -111,6 +111,26 @@ def evaluate(
     }
 
 
+def evaluate_point(loop) -> dict[str, float]:
+    """A loop's evaluation at a log point (off-policy and ES alike): ``evaluate`` its policy,
+    hand the env to the sink for a video, and keep ``ckpt/best.pt`` at the best return.
+
+    ``loop`` has ``s`` (eval_episodes, eval_seed, info_keys), ``eval_env``, ``algo``,
+    ``sink``, ``counters``, ``best_return`` and ``ckpt_dir``."""
+    from dataclasses import asdict
+
+    from sacrl import checkpoint as ckpt
+
+    s = loop.s
+    stats = evaluate(loop.eval_env, loop.algo.policy, s.eval_episodes, s.eval_seed, s.info_keys)
+    loop.sink.eval_video(loop.eval_env, loop.algo.policy, loop.counters.frames)
+    if stats["eval/return_mean"] > loop.best_return:
+        loop.best_return = stats["eval/return_mean"]
+        state = {"algo": loop.algo.state_dict(), **asdict(loop.counters)}
+        ckpt.save_atomic(state, loop.ckpt_dir / ckpt.BEST)
+    return stats
+
+
 if __name__ == "__main__":  # python -m sacrl.evaluate <run_dir> ...: see sacrl.playback
     import sys
 

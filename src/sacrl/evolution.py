@@ -19,22 +19,19 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from sacrl import checkpoint as ckpt
 from sacrl.envs import make_env, plain
-from sacrl.evaluate import evaluate
+from sacrl.evaluate import evaluate_point
 from sacrl.offpolicy import Counters, crossed
 from sacrl.population import Result, make_pool
 from sacrl.run import (
     EVAL_SEED_OFFSET,
-    Sink,
     eval_render_size,
     init_from,
-    seed_everything,
-    set_threads,
+    prepare_run,
 )
-from sacrl.validate import validate
 
 log = logging.getLogger("sacrl")
 
@@ -111,15 +108,7 @@ class EvolutionLoop:
 
     def evaluate(self) -> dict[str, float]:
         """The mean policy (no noise, frozen observation statistics), as the off-policy loop."""
-        s = self.s
-        stats = evaluate(self.eval_env, self.algo.policy, s.eval_episodes, s.eval_seed, s.info_keys)
-        self.sink.eval_video(self.eval_env, self.algo.policy, self.counters.frames)
-        if stats["eval/return_mean"] > self.best_return:
-            self.best_return = stats["eval/return_mean"]
-            ckpt.save_atomic(
-                {"algo": self.algo.state_dict(), **asdict(self.counters)}, self.ckpt_dir / ckpt.BEST
-            )
-        return stats
+        return evaluate_point(self)
 
     def state_dict(self) -> dict:
         return {
@@ -172,16 +161,7 @@ def build_loop(cfg: DictConfig, run_dir: Path, sink) -> EvolutionLoop:
 def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[EvolutionLoop]:
     """``run.opened_run`` for ``algo=es``: the loop of ``run_dir`` (new, or resumed from its
     checkpoint), ready to ``run()``; its workers and metrics file are closed on exit."""
-    validate(cfg)
-    run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if not (run_dir / "config.yaml").exists():
-        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
-    set_threads(cfg.get("threads"))
-    seed_everything(cfg.seed)
-    last = run_dir / "ckpt" / ckpt.LAST
-    state = ckpt.load(last) if last.exists() else None
-    sink = Sink(run_dir, cfg, state["counters"]["frames"] if state else 0)
+    run_dir, state, sink = prepare_run(cfg, run_dir)
     try:
         loop = build_loop(cfg, run_dir, sink)
         try:

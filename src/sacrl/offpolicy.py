@@ -16,7 +16,7 @@ import torch
 
 from sacrl import checkpoint as ckpt
 from sacrl import envs
-from sacrl.evaluate import EpisodeInfo, evaluate
+from sacrl.evaluate import EpisodeInfo, evaluate_point
 
 # What the algorithms read from a transition; the rest of the collector's output stays out
 # of the replay buffer (smaller storage, cheaper sampling).
@@ -177,15 +177,7 @@ class OffPolicyLoop:
         return row
 
     def evaluate(self) -> dict[str, float]:
-        s = self.s
-        stats = evaluate(self.eval_env, self.algo.policy, s.eval_episodes, s.eval_seed, s.info_keys)
-        self.sink.eval_video(self.eval_env, self.algo.policy, self.counters.frames)
-        if stats["eval/return_mean"] > self.best_return:
-            self.best_return = stats["eval/return_mean"]
-            ckpt.save_atomic(
-                {"algo": self.algo.state_dict(), **asdict(self.counters)}, self.ckpt_dir / ckpt.BEST
-            )
-        return stats
+        return evaluate_point(self)
 
     # -- checkpoint ---------------------------------------------------------------------
     def state_dict(self) -> dict:

@@ -216,10 +216,9 @@ def start_loop(cfg: DictConfig, run_dir: Path, sink, state: dict | None) -> OffP
     return loop
 
 
-@contextmanager
-def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
-    """The loop of ``run_dir`` (new, or resumed from its checkpoint), ready to ``run()``;
-    its envs (worker processes too) and metrics file are closed on exit."""
+def prepare_run(cfg: DictConfig, run_dir: str | Path) -> tuple[Path, dict | None, Sink]:
+    """What every loop does first: validate, make the folder and its config.yaml, set
+    threads and seeds, load ``ckpt/last.pt`` if there is one (a resume), open the Sink."""
     validate(cfg)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -229,7 +228,14 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
     seed_everything(cfg.seed)
     last = run_dir / "ckpt" / ckpt.LAST
     state = ckpt.load(last) if last.exists() else None
-    sink = Sink(run_dir, cfg, state["counters"]["frames"] if state else 0)
+    return run_dir, state, Sink(run_dir, cfg, state["counters"]["frames"] if state else 0)
+
+
+@contextmanager
+def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
+    """The loop of ``run_dir`` (new, or resumed from its checkpoint), ready to ``run()``;
+    its envs (worker processes too) and metrics file are closed on exit."""
+    run_dir, state, sink = prepare_run(cfg, run_dir)
     try:
         loop = start_loop(cfg, run_dir, sink, state)
         try:
