@@ -55,3 +55,13 @@ def test_bad_arguments_name_the_key(run_dir, tmp_path, capsys):
     assert "'colour=red'" in capsys.readouterr().err
     assert main([str(tmp_path)]) == 2
     assert "not a sacrl run folder" in capsys.readouterr().err
+
+
+def test_env_at_a_checkpoint_has_the_legs_disabled_only_after_the_switch():
+    from sacrl.playback import env_at
+
+    env = make_cfg("env=ant_3leg", "env.disable_at.frames=1000").env
+    assert env_at(env, {"frames": 999, "episodes": 0})["kwargs"]["disabled_legs"] == []
+    assert env_at(env, {"frames": 1000, "episodes": 0})["kwargs"]["disabled_legs"] == [1]
+    start = make_cfg("env=ant_3leg").env  # disabled from the start
+    assert env_at(start, {"frames": 0, "episodes": 0})["kwargs"]["disabled_legs"] == [1]

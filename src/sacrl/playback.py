@@ -26,7 +26,7 @@ from sacrl.envs import make_env, plain
 from sacrl.errors import ConfigError
 from sacrl.evaluate import evaluate
 from sacrl.run import EVAL_SEED_OFFSET
-from sacrl.schedules import disable_at, start_config
+from sacrl.schedules import disable_at, start_config, switch_due
 
 DEFAULTS = {
     "episodes": 10,
@@ -73,13 +73,11 @@ def _value(key: str, text: str):
 
 def env_at(env_cfg, counters: dict) -> dict:
     """The env as it was at a checkpoint: legs disabled once a scheduled switch had come."""
-    frames_at, episodes_at = disable_at(env_cfg)
-    if frames_at is None and episodes_at is None:
-        return dict(plain(env_cfg))
-    switched = (frames_at is not None and counters.get("frames", 0) >= frames_at) or (
-        episodes_at is not None and counters.get("episodes", 0) >= episodes_at
+    at = disable_at(env_cfg)
+    come = at == (None, None) or switch_due(
+        at, counters.get("frames", 0), counters.get("episodes", 0)
     )
-    return dict(plain(env_cfg)) if switched else start_config(env_cfg)
+    return dict(plain(env_cfg)) if come else start_config(env_cfg)
 
 
 def load_policy(run_dir: Path, which: str = "last"):

@@ -193,14 +193,11 @@ def make_report(folders: list[str | Path], out: str | Path) -> dict:
         if extra:
             doc.heading("Env evaluation keys")
             doc.table(*extra)
-            for key in extra[0][1:]:
-                key = key.split(" (")[0]
+            keys = dict.fromkeys(head.split(" (")[0] for head in extra[0][1:])  # final, best
+            for key in keys:
                 name = "eval_" + key.split("/", 1)[1] + ".png"
-                if (out / name).exists() or not plots.plot(
-                    groups, key, "frames", out / name, marks
-                ):
-                    continue
-                doc.image(name, key)
+                if plots.plot(groups, key, "frames", out / name, marks):
+                    doc.image(name, key)
         if s_rows:
             doc.heading("Env switches")
             doc.text("Dashed lines on the return plot mark the switch (median over seeds).")

@@ -34,6 +34,14 @@ def disable_at(env_cfg: Mapping[str, Any]) -> tuple[int | None, int | None]:
     return at.get("frames"), at.get("episodes")
 
 
+def switch_due(at: tuple[int | None, int | None], frames: int, episodes: int) -> bool:
+    """Whether a switch at ``at`` = (frames, episodes) (see ``disable_at``) has come."""
+    at_frames, at_episodes = at
+    return (at_frames is not None and frames >= at_frames) or (
+        at_episodes is not None and episodes >= at_episodes
+    )
+
+
 def start_config(env_cfg: Mapping[str, Any]) -> dict:
     """The env config to build with: every leg working while a switch is still to come."""
     cfg = dict(plain(env_cfg))
@@ -75,11 +83,7 @@ class LegSchedule:
                 )
 
     def due(self, frames: int, episodes: int) -> bool:
-        if self.switched:
-            return False
-        return (self.frames is not None and frames >= self.frames) or (
-            self.episodes is not None and episodes >= self.episodes
-        )
+        return not self.switched and switch_due((self.frames, self.episodes), frames, episodes)
 
     def apply(self) -> None:
         for env in self.envs:

@@ -42,7 +42,7 @@ def flatten(tree: Any, prefix: str = "") -> dict[str, Any]:
             out.update(flatten(value, f"{prefix}{key}."))
         return out
     if isinstance(tree, list):
-        return {prefix[:-1]: tuple(flatten(v, "").get("", v) for v in tree)}
+        return {prefix[:-1]: tuple(tree)}
     return {prefix[:-1]: tree}
 
 
