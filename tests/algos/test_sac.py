@@ -127,7 +127,7 @@ def test_implementations_agree_step_by_step(env):
         for j, (w, b) in enumerate(fused.q.layers()):
             for params in (ref.loss.qvalue_network_params, ref.loss.target_qvalue_network_params):
                 layer = params[i]["module", "net", str(2 * j)]
-                layer["weight"].data.copy_(w[i].T)
+                layer["weight"].data.copy_(w[i])
                 layer["bias"].data.copy_(b[i, 0])
     for step in range(5):
         batch = fixed_batch(env)

@@ -2,8 +2,9 @@
 
 The same equations as TorchRL's ``SACLoss`` with ``loss_function="l2"`` (the tests check
 both against the paper on one batch), but the twin Q networks and their targets are stacked
-(``StackedMLP``), the update is one backward and one Adam step for every network, and the
-Polyak update is one fused ``lerp``. No tensordict work happens inside the step, so it also
+(``StackedMLP``), the update is one backward and one Adam step for every network, and each
+network's parameters live in one flat buffer (``flat.py``), so Adam, the gradient reset and
+the Polyak update are one kernel per buffer. No tensordict work happens inside the step, so it also
 compiles cleanly (``compile=true``).
 """
 
@@ -17,6 +18,7 @@ import torch.nn.functional as F
 from tensordict import TensorDict, TensorDictBase
 
 from sacrl.algos import nets
+from sacrl.algos.flat import flatten_
 from sacrl.algos.stacked import StackedMLP
 
 HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
@@ -58,12 +60,17 @@ class FusedSAC:
         self.target_entropy = float(-a if target_entropy == "auto" else target_entropy)
         space = env.action_spec.space
         self.low, self.high = space.low.to(self.device), space.high.to(self.device)
+        self.flat_actor = flatten_(self.actor_net.parameters())
+        self.flat_q = flatten_(self.q.parameters())
+        self.flat_q_target = flatten_(self.q_target.parameters())
         groups = [
-            {"params": list(self.actor_net.parameters()), "lr": actor_lr or lr},
-            {"params": list(self.q.parameters()), "lr": critic_lr or lr},
+            {"params": [self.flat_actor], "lr": actor_lr or lr},
+            {"params": [self.flat_q], "lr": critic_lr or lr},
         ]
         if learn_alpha:
+            self.log_alpha.grad = torch.zeros_like(self.log_alpha)
             groups.append({"params": [self.log_alpha], "lr": alpha_lr or lr})
+        self.grads = [g["params"][0].grad for g in groups]
         self.optimizer = torch.optim.Adam(groups, lr=lr, fused=True)
         self._step = torch.compile(self._update_tensors) if compile else self._update_tensors
 
@@ -99,12 +106,11 @@ class FusedSAC:
 
     def _update_tensors(self, obs, act, reward, next_obs, terminated) -> torch.Tensor:
         out = self.losses(obs, act, reward, next_obs, terminated)
-        self.optimizer.zero_grad(set_to_none=False)
+        torch._foreach_zero_(self.grads)  # in place: the parameters' grads are views
         (out["loss_qvalue"] + out["loss_actor"] + out["loss_alpha"]).backward()
         self.optimizer.step()
         with torch.no_grad():
-            online = [p.detach() for p in self.q.parameters()]
-            torch._foreach_lerp_(list(self.q_target.parameters()), online, self.tau)
+            self.flat_q_target.lerp_(self.flat_q, self.tau)
         return torch.stack([out[k].detach() for k in KEYS])
 
     def update(self, batch: TensorDictBase) -> TensorDictBase:

@@ -2,7 +2,10 @@
 
 Twin Q networks (and their targets) become one stack, so a SAC update is a handful of
 large kernels instead of many small ones; TorchRL's ``SACLoss`` gets the same effect with
-``vmap`` at a higher Python cost.
+``vmap`` at a higher Python cost. Weights are stored [n, out, in], as ``nn.Linear`` stores
+them: MKL's batched matmul with the transposed view is about twice as fast for the narrow
+output layer (256 -> 1) as with an [n, in, out] tensor, and no slower for the others
+(``bench/results/update_rate.md``).
 """
 
 from __future__ import annotations
@@ -26,19 +29,20 @@ class StackedMLP(nn.Module):
         self.biases = nn.ParameterList()
         for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
             bound = 1 / math.sqrt(fan_in)  # nn.Linear's default initialisation
-            w = torch.empty(n, fan_in, fan_out, device=device).uniform_(-bound, bound)
+            w = torch.empty(n, fan_out, fan_in, device=device).uniform_(-bound, bound)
             b = torch.empty(n, 1, fan_out, device=device).uniform_(-bound, bound)
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(b))
         self.n = n
 
     def layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """(weight [n, out, in], bias [n, 1, out]) per layer."""
         return list(zip(self.weights, self.biases, strict=True))
 
     @staticmethod
     def apply_layers(layers, x: torch.Tensor) -> torch.Tensor:
         for i, (w, b) in enumerate(layers):
-            x = torch.baddbmm(b, x, w)
+            x = torch.baddbmm(b, x, w.transpose(1, 2))
             if i < len(layers) - 1:
                 x = torch.relu(x)
         return x
