@@ -6,7 +6,7 @@ fresh subprocess; the table quotes the median over repeats. With ``algo.compile=
 first-call (compile) time is reported apart from the steady rate.
 
     python bench/update_rate.py --envs reacher ant --algos sac sac_v td3 --repeats 3
-    python bench/update_rate.py --envs ant --algos sac --name update_rate_compile -- algo.compile=true
+    python bench/update_rate.py --algos sac --name update_rate_compile -- algo.compile=true
 """
 
 from __future__ import annotations
