@@ -2,8 +2,9 @@
 # Adam lr 1e-3, tau 0.005, gamma 0.99, target smoothing N(0, 0.2) clipped at 0.5, actor and
 # targets every 2 critic steps, exploration N(0, 0.1). Noises are fractions of the half
 # action range. (The authors' repo now uses 256-256 and lr 3e-4.)
-_target_: sacrl.algos.td3.TD3
+_target_: sacrl.algos.td3.make_td3
 _partial_: true
+impl: fused          # fused: batched twin critics, flat parameters (fast); torchrl: TD3Loss
 hidden_sizes: [400, 300]
 lr: 1.0e-3
 actor_lr: null       # null = lr

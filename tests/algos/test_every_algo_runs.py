@@ -10,8 +10,10 @@ import pytest
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from sacrl.algos.sac_fused import FusedSAC
 from sacrl.algos.sac_v import SACV
 from sacrl.algos.td3 import TD3
+from sacrl.algos.td3_fused import FusedTD3
 from sacrl.app import config_dir
 from sacrl.envs import make_env
 from sacrl.run import train
@@ -57,7 +59,7 @@ def test_es_tiny_job_runs(env, tmp_path):
     assert [int(r["generation"]) for r in rows] == list(range(1, len(rows) + 1))
 
 
-@pytest.mark.parametrize("cls", [SACV, TD3])
+@pytest.mark.parametrize("cls", [SACV, TD3, FusedTD3, FusedSAC])
 def test_state_dict_round_trip(cls):
     env = make_env(make_cfg().env, seed=0)
     torch.manual_seed(0)

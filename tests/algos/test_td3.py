@@ -8,6 +8,7 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from sacrl.algos.td3 import TD3
+from sacrl.algos.td3_fused import FusedTD3
 from sacrl.envs import make_env
 from tests.algos.test_sac_v import fixed_batch
 from tests.conftest import make_cfg
@@ -125,3 +126,88 @@ def test_rejects_bad_policy_delay_and_max_val(env):
         make_algo(env, policy_delay=0)
     with pytest.raises(ValueError, match="max_val"):
         make_algo(env, max_val=1.5)
+
+
+# -- the fused implementation (the default, impl=fused) ------------------------------------
+
+
+def copy_weights_into_torchrl(fused: FusedTD3, ref: TD3) -> None:
+    """Give TorchRL's TD3 the fused one's weights (online and target, actor and critics)."""
+    for params, mlp in (
+        (ref.loss.actor_network_params, fused.actor_mlp),
+        (ref.loss.target_actor_network_params, fused.actor_target),
+    ):
+        for name, p in mlp.named_parameters():
+            layer, kind = name.split(".")
+            params["module", "0", "module", layer, kind].data.copy_(p)
+    for params, stacked in (
+        (ref.loss.qvalue_network_params, fused.q),
+        (ref.loss.target_qvalue_network_params, fused.q_target),
+    ):
+        for i in range(2):
+            for j, (w, b) in enumerate(stacked.layers()):
+                layer = params[i]["module", "net", str(2 * j)]
+                layer["weight"].data.copy_(w[i])
+                layer["bias"].data.copy_(b[i, 0])
+
+
+@pytest.mark.parametrize("policy_noise", [0.2, 1e3])  # 1e3: every smoothing draw clipped
+def test_fused_agrees_with_torchrl_step_by_step(env, policy_noise):
+    """Same weights and noise: the fused TD3 and TorchRL's give the same losses and weights
+    over 5 updates (actor and target steps on the 1st, 3rd and 5th)."""
+    kwargs = dict(hidden_sizes=(32, 32), gamma=GAMMA, policy_noise=policy_noise)
+    torch.manual_seed(0)
+    fused = FusedTD3(env, **kwargs)
+    ref = TD3(env, **kwargs)
+    copy_weights_into_torchrl(fused, ref)
+    for step in range(5):
+        batch = fixed_batch(env, 17)
+        torch.manual_seed(step)
+        a = fused.update(batch.clone())
+        torch.manual_seed(step)
+        b = ref.update(batch.clone())
+        for key in ("loss_qvalue", "loss_actor"):
+            torch.testing.assert_close(a[key], b[key], rtol=1e-4, atol=1e-5)
+    fused_q0 = fused.q.layers()[0][0][0]
+    ref_q0 = ref.loss.qvalue_network_params[0]["module", "net", "0", "weight"]
+    torch.testing.assert_close(fused_q0, ref_q0.data, rtol=1e-4, atol=1e-6)
+    target_q0 = ref.loss.target_qvalue_network_params[0]["module", "net", "0", "weight"]
+    torch.testing.assert_close(fused.q_target.layers()[0][0][0], target_q0.data)
+
+
+@pytest.mark.parametrize("delay", [2, 3])
+def test_fused_actor_and_targets_change_only_every_policy_delay_updates(env, delay):
+    torch.manual_seed(0)
+    algo = FusedTD3(env, hidden_sizes=(32, 32), policy_delay=delay)
+    parts = {
+        "critic": algo.flat_q,
+        "actor": algo.flat_actor,
+        "target_actor": algo.flat_actor_target,
+        "target_critic": algo.flat_q_target,
+    }
+    batch = fixed_batch(env, 17)
+    for call in range(2 * delay + 1):
+        before = {k: v.clone() for k, v in parts.items()}
+        algo.update(batch.clone())
+        changed = {k: not torch.equal(before[k], v) for k, v in parts.items()}
+        delayed = call % delay == 0
+        assert changed == {
+            "critic": True,
+            "actor": delayed,
+            "target_actor": delayed,
+            "target_critic": delayed,
+        }, call
+
+
+def test_fused_acting_policy_uses_the_trained_actor(env):
+    """The collector's policy reads the same weights the actor step trains."""
+    torch.manual_seed(0)
+    algo = FusedTD3(env, hidden_sizes=(32, 32))
+    td = _obs(env, 8)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        before = algo.policy(td.clone())["action"]
+    algo.update(fixed_batch(env, 17))
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        after = algo.policy(td.clone())["action"]
+        torch.testing.assert_close(after, algo._act(algo.actor_mlp, td["observation"]))
+    assert not torch.allclose(before, after)

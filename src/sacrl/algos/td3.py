@@ -32,6 +32,17 @@ def _noise_scale(fraction: float, half_range: torch.Tensor) -> float | torch.Ten
     return scaled[0].item() if bool((scaled == scaled[0]).all()) else scaled.float()
 
 
+def make_td3(env, *, impl: str = "fused", **kwargs):
+    """``impl=fused`` (the fast default, ``td3_fused.py``) or ``impl=torchrl`` (``TD3Loss``)."""
+    if impl == "fused":
+        from sacrl.algos.td3_fused import FusedTD3
+
+        return FusedTD3(env, **kwargs)
+    if impl == "torchrl":
+        return TD3(env, **kwargs)
+    raise ValueError(f"algo.impl={impl!r} is invalid: use fused or torchrl")
+
+
 class TD3:
     """TD3 with the delayed actor and target updates counted inside the algorithm."""
 
