@@ -12,6 +12,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from sacrl.algos.sac_fused import FusedSAC
 from sacrl.algos.sac_v import SACV
+from sacrl.algos.sac_v_fused import FusedSACV
 from sacrl.algos.td3 import TD3
 from sacrl.algos.td3_fused import FusedTD3
 from sacrl.app import config_dir
@@ -59,7 +60,7 @@ def test_es_tiny_job_runs(env, tmp_path):
     assert [int(r["generation"]) for r in rows] == list(range(1, len(rows) + 1))
 
 
-@pytest.mark.parametrize("cls", [SACV, TD3, FusedTD3, FusedSAC])
+@pytest.mark.parametrize("cls", [SACV, TD3, FusedTD3, FusedSAC, FusedSACV])
 def test_state_dict_round_trip(cls):
     env = make_env(make_cfg().env, seed=0)
     torch.manual_seed(0)

@@ -76,14 +76,7 @@ class FusedSAC:
 
     def sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """A reparameterised squashed-Gaussian action and its log-probability."""
-        loc, scale = self.actor_net(obs)
-        eps = torch.randn_like(loc)
-        u = loc + scale * eps
-        log_prob = -0.5 * eps.pow(2) - scale.log() - HALF_LOG_2PI
-        log_prob = log_prob - 2 * (math.log(2) - u - F.softplus(-2 * u))  # tanh Jacobian
-        half_range = (self.high - self.low) / 2
-        action = self.low + half_range * (torch.tanh(u) + 1)
-        return action, (log_prob - half_range.log()).sum(-1)
+        return squashed_sample(self.actor_net, obs, self.low, self.high)
 
     def losses(self, obs, act, reward, next_obs, terminated) -> dict[str, torch.Tensor]:
         alpha = self.log_alpha.detach().exp()
@@ -134,6 +127,19 @@ class FusedSAC:
         with torch.no_grad():
             self.log_alpha.copy_(state["log_alpha"])
         self.optimizer.load_state_dict(state["optimizer"])
+
+
+def squashed_sample(actor_net, obs, low, high) -> tuple[torch.Tensor, torch.Tensor]:
+    """a = low + (high - low) (tanh(mu + sigma eps) + 1) / 2 with eps ~ N(0, I), and
+    log pi(a|s) of that draw (Gaussian density, tanh and affine Jacobians)."""
+    loc, scale = actor_net(obs)
+    eps = torch.randn_like(loc)
+    u = loc + scale * eps
+    log_prob = -0.5 * eps.pow(2) - scale.log() - HALF_LOG_2PI
+    log_prob = log_prob - 2 * (math.log(2) - u - F.softplus(-2 * u))  # tanh Jacobian
+    half_range = (high - low) / 2
+    action = low + half_range * (torch.tanh(u) + 1)
+    return action, (log_prob - half_range.log()).sum(-1)
 
 
 KEYS = ("loss_qvalue", "loss_actor", "loss_alpha", "alpha", "entropy")

@@ -163,6 +163,17 @@ class SACVLoss(LossModule):
         )
 
 
+def make_sac_v(env, *, impl: str = "fused", **kwargs):
+    """``impl=fused`` (the fast default, ``sac_v_fused.py``) or ``impl=torchrl`` (``SACVLoss``)."""
+    if impl == "fused":
+        from sacrl.algos.sac_v_fused import FusedSACV
+
+        return FusedSACV(env, **kwargs)
+    if impl == "torchrl":
+        return SACV(env, **kwargs)
+    raise ValueError(f"algo.impl={impl!r} is invalid: use fused or torchrl")
+
+
 class SACV:
     """SAC-V (2018): actor, twin Q, V with target V; one optimiser with a group each."""
 
