@@ -1,9 +1,11 @@
 """End-to-end training throughput: sacrl against Stable-Baselines3, same settings.
 
 Batch 256, 256-256 networks, one gradient update per env frame, the same random warm-up,
-the same torch thread count; evaluation off. Each measurement is a fresh subprocess, the
-tools alternate, and the table quotes medians of env frames per second over the learning
-phase (warm-up excluded) and their ratio.
+the same torch thread count; evaluation off. Both tools step the same gymnasium env: the one
+sacrl's env config names (``sacrl/Reacher-v0`` for Reacher-v5: Reacher-v5's dynamics and
+reward with a leaner step, tested bit for bit against it; ``Ant-v5`` itself). Each
+measurement is a fresh subprocess, the tools alternate, and the table quotes medians of env
+frames per second over the learning phase (warm-up excluded) and their ratio.
 
     python bench/throughput.py --envs Reacher-v5 Ant-v5 --algos sac --repeats 3
 """
@@ -23,6 +25,17 @@ RESULTS = Path(__file__).parent / "results"
 SACRL_ENV = {"Reacher-v5": "reacher", "Ant-v5": "ant"}
 
 
+def gym_id(env_id: str) -> str:
+    """The gymnasium id sacrl's env config for ``env_id`` runs (what SB3 gets too)."""
+    from hydra import compose, initialize_config_dir
+
+    import sacrl.envs  # noqa: F401  (registers the sacrl/ ids)
+    from sacrl.app import config_dir
+
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        return compose("config", overrides=[f"env={SACRL_ENV[env_id]}"]).env.id
+
+
 def run_sb3(algo: str, env_id: str, warmup: int, frames: int, threads: int) -> float:
     import gymnasium as gym
     import torch
@@ -40,7 +53,7 @@ def run_sb3(algo: str, env_id: str, warmup: int, frames: int, threads: int) -> f
     cls = {"sac": SAC, "td3": TD3}[algo]
     model = cls(
         "MlpPolicy",
-        gym.make(env_id),
+        gym.make(gym_id(env_id)),
         batch_size=256,
         learning_starts=warmup,
         train_freq=1,

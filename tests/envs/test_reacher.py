@@ -50,3 +50,32 @@ def test_without_tolerance_never_terminates():
 def test_bad_tolerance_names_the_key():
     with pytest.raises(ValueError, match="tolerance"):
         gym.make("sacrl/Reacher-v0", tolerance=-1.0)
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_step_is_gymnasium_reacher_v5_bit_for_bit(seed):
+    """Our leaner step gives exactly Reacher-v5's observation, reward and info."""
+    from gymnasium.envs.mujoco.reacher_v5 import ReacherEnv
+
+    ours = gym.make("sacrl/Reacher-v0").unwrapped
+    ref = ReacherEnv()
+    o1, _ = ours.reset(seed=seed)
+    o2, _ = ref.reset(seed=seed)
+    np.testing.assert_array_equal(o1, o2)
+    rng = np.random.default_rng(seed)
+    for t in range(120):
+        action = rng.uniform(-1, 1, 2).astype(np.float32 if t % 2 else np.float64)
+        a, b = ours.step(action), ref.step(action)
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[0].dtype == b[0].dtype
+        assert a[1] == b[1] and a[2] is False and a[3] == b[3]
+        assert a[4]["reward_dist"] == b[4]["reward_dist"]
+        assert a[4]["reward_ctrl"] == b[4]["reward_ctrl"]
+        assert a[4]["distance"] == -b[4]["reward_dist"]  # weight 1
+
+
+def test_step_rejects_a_wrong_action_shape():
+    env = gym.make("sacrl/Reacher-v0").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action shape"):
+        env.step(np.zeros(3))
