@@ -141,7 +141,8 @@ def summary(seeds: list[int], sac_frames: int, es_frames: int) -> str:
             runs = [c for c in data[(algo, env)] if c]
             if not runs:
                 continue
-            for label, frames in (("common", common), ("end", max(r[-1]["frames"] for r in runs))):
+            end = max(r[-1]["frames"] for r in runs)
+            for label, frames in (("common", common), ("end", end))[: 1 if end == common else 2]:
                 points = [at_frames(c, frames) for c in runs]
                 row = {
                     "env": env,

@@ -8,6 +8,7 @@ measurement is a fresh subprocess, the tools alternate, and the table quotes med
 frames per second over the learning phase (warm-up excluded) and their ratio.
 
     python bench/throughput.py --envs Reacher-v5 Ant-v5 --algos sac --repeats 3
+    python bench/throughput.py --algos sac sac_v td3   # sac_v against SB3's SAC (no SAC-V there)
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def run_sb3(algo: str, env_id: str, warmup: int, frames: int, threads: int) -> f
                 self.t0 = time.perf_counter()
             return True
 
-    cls = {"sac": SAC, "td3": TD3}[algo]
+    cls = {"sac": SAC, "sac_v": SAC, "td3": TD3}[algo]  # SB3 has no SAC-V: its SAC is the reference
     model = cls(
         "MlpPolicy",
         gym.make(gym_id(env_id)),
