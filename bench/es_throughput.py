@@ -136,6 +136,37 @@ def run_sequential(env_cfg, population, limit, seconds) -> float:
     return frames / (time.perf_counter() - start)
 
 
+TARGETS = {"Ant": (0.70, 1.6), "Reacher": (0.50, 3.0)}  # issue 6: x raw rate, x sequential
+
+
+def table(record: dict) -> str:
+    lines = [
+        "# ES population evaluation throughput",
+        "",
+        f"`{record['command']}` ({time.strftime('%Y-%m-%d %H:%M')}, {record['cpus']} cores, "
+        f"{record['workers']} workers). {record['note']}",
+        "",
+        "Env frames per second, medians over rounds (methods alternate within a round). "
+        "`sacrl`: whole ES generations with one worker per core; `sacrl_1`: one worker; "
+        "`raw`: `mujoco.mj_step` with random controls on every core (the ceiling); "
+        "`sequential`: report 004's member-by-member loop through the wrapped gymnasium env, "
+        "one process.",
+        "",
+        "| env | sacrl | sacrl_1 | raw | sequential | sacrl / raw (target) | "
+        "sacrl / sequential (target) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in record["results"].items():
+        med, (t_raw, t_seq) = r["median"], TARGETS.get(name, (None, None))
+        lines.append(
+            f"| {name} (population {r['population']}, episodes <= {r['episode_limit']}) | "
+            f"{med['sacrl']:,.0f} | {med['sacrl_1']:,.0f} | {med['raw']:,.0f} | "
+            f"{med['sequential']:,.0f} | {r['vs_raw']:.2f} ({t_raw}) | "
+            f"{r['vs_sequential']:.2f}x ({t_seq}x) |"
+        )
+    return "\n".join(lines) + "\nPer-round values: `es_throughput.json`.\n"
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--envs", nargs="+", default=list(CASES))
@@ -174,6 +205,7 @@ def main() -> None:
     }
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "es_throughput.json").write_text(json.dumps(record, indent=2))
+    (RESULTS / "es_throughput.md").write_text(table(record))
     print(json.dumps({k: {m: v[m] for m in ("median", "vs_raw", "vs_sequential")}
                       for k, v in results.items()}, indent=1))  # fmt: skip
 
