@@ -38,3 +38,26 @@ def squashed_sample(actor_net, obs, eps):
     gauss = -0.5 * eps.pow(2) - std.log() - 0.5 * math.log(2 * math.pi)
     log_det = 2 * (math.log(2) - u - torch.nn.functional.softplus(-2 * u))
     return torch.tanh(u), (gauss - log_det).sum(-1)
+
+
+def sac_v_paper_losses(nets, batch, seed, actor_q, *, alpha, reward_scale, gamma) -> dict:
+    """SAC-V's (2018) losses written from the paper. ``nets`` gives ``actor`` (the MLP under
+    the Gaussian head), ``q(i, obs, act)``, ``v(obs)`` and ``v_target(obs)``, each [B]."""
+    obs, act = batch["observation"], batch["action"]
+    torch.manual_seed(seed)  # the update draws one action from pi(.|s), nothing else
+    a_pi, logp = squashed_sample(nets["actor"], obs, torch.randn(*act.shape))
+    q_pi = [nets["q"](i, obs, a_pi) for i in range(2)]
+    min_q_pi = torch.min(*q_pi)
+    # Eq. 5: V regressed on min_i Q_i(s, a~pi) - alpha log pi(a|s)
+    j_v = 0.5 * (nets["v"](obs) - (min_q_pi - alpha * logp)).pow(2).mean()
+    # Eq. 7-8: each Q on the full batch; d = terminated (truncated transitions bootstrap)
+    nxt = batch["next"]
+    not_term = 1 - nxt["terminated"].float().squeeze(-1)
+    y = reward_scale * nxt["reward"].squeeze(-1) + gamma * not_term * nets["v_target"](
+        nxt["observation"]
+    )
+    j_q = sum(0.5 * (nets["q"](i, obs, act) - y).pow(2).mean() for i in range(2))
+    # Eq. 12 with the reparameterised action
+    q_actor = min_q_pi if actor_q == "min" else q_pi[0]
+    j_pi = (alpha * logp - q_actor).mean()
+    return {"loss_value": j_v, "loss_qvalue": j_q, "loss_actor": j_pi, "entropy": -logp.mean()}

@@ -8,7 +8,7 @@ from tensordict import TensorDict
 
 from sacrl.algos.sac_v import SACV
 from sacrl.envs import make_env
-from tests.algos.reference import fixed_batch, squashed_sample
+from tests.algos.reference import fixed_batch, sac_v_paper_losses
 from tests.conftest import make_cfg
 
 GAMMA, TAU, ALPHA, REWARD_SCALE = 0.9, 0.05, 0.3, 2.5
@@ -37,23 +37,15 @@ def expected_losses(algo: SACV, batch: TensorDict, seed: int, actor_q: str) -> d
         with params.to_module(loss.value_network):
             return loss.value_network.module(obs).squeeze(-1)
 
-    obs, act = batch["observation"], batch["action"]
-    torch.manual_seed(seed)  # the loss draws one action from pi(.|s), nothing else
-    a_pi, logp = squashed_sample(actor_net, obs, torch.randn(*act.shape))
-    q_pi = [q(i, obs, a_pi) for i in range(2)]
-    min_q_pi = torch.min(*q_pi)
-    # Eq. 5: V regressed on min_i Q_i(s, a~pi) - alpha log pi(a|s)
-    j_v = 0.5 * (v(loss.value_network_params, obs) - (min_q_pi - ALPHA * logp)).pow(2).mean()
-    # Eq. 7-8: each Q on the full batch; d = terminated (truncated transitions bootstrap)
-    nxt = batch["next"]
-    not_term = 1 - nxt["terminated"].float().squeeze(-1)
-    v_next = v(loss.target_value_network_params, nxt["observation"])
-    y = REWARD_SCALE * nxt["reward"].squeeze(-1) + GAMMA * not_term * v_next
-    j_q = sum(0.5 * (q(i, obs, act) - y).pow(2).mean() for i in range(2))
-    # Eq. 12 with the reparameterised action
-    q_actor = min_q_pi if actor_q == "min" else q_pi[0]
-    j_pi = (ALPHA * logp - q_actor).mean()
-    return {"loss_value": j_v, "loss_qvalue": j_q, "loss_actor": j_pi, "entropy": -logp.mean()}
+    nets = {
+        "actor": actor_net,
+        "q": q,
+        "v": lambda obs: v(loss.value_network_params, obs),
+        "v_target": lambda obs: v(loss.target_value_network_params, obs),
+    }
+    return sac_v_paper_losses(
+        nets, batch, seed, actor_q, alpha=ALPHA, reward_scale=REWARD_SCALE, gamma=GAMMA
+    )
 
 
 @pytest.mark.parametrize("n", [17, 1])

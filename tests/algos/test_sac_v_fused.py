@@ -9,7 +9,7 @@ import torch
 from sacrl.algos.sac_v import SACV
 from sacrl.algos.sac_v_fused import FusedSACV
 from sacrl.envs import make_env
-from tests.algos.reference import fixed_batch, squashed_sample
+from tests.algos.reference import fixed_batch, sac_v_paper_losses
 from tests.conftest import make_cfg
 
 GAMMA, TAU, ALPHA, REWARD_SCALE = 0.9, 0.05, 0.3, 2.5
@@ -37,21 +37,15 @@ def q_net(algo, i, x):
 
 
 def expected_losses(algo, batch, seed, actor_q):
-    obs, act = batch["observation"], batch["action"]
-    torch.manual_seed(seed)  # the update draws one action from pi(.|s), nothing else
-    a_pi, logp = squashed_sample(algo.actor_net[0], obs, torch.randn(*act.shape))
-    q_pi = [q_net(algo, i, torch.cat([obs, a_pi], -1)) for i in range(2)]
-    min_q_pi = torch.min(*q_pi)
-    j_v = 0.5 * (algo.v(obs).squeeze(-1) - (min_q_pi - ALPHA * logp)).pow(2).mean()  # Eq. 5
-    nxt = batch["next"]
-    not_term = 1 - nxt["terminated"].float().squeeze(-1)
-    y = REWARD_SCALE * nxt["reward"].squeeze(-1) + GAMMA * not_term * algo.v_target(
-        nxt["observation"]
-    ).squeeze(-1)  # Eq. 8
-    j_q = sum(0.5 * (q_net(algo, i, torch.cat([obs, act], -1)) - y).pow(2).mean() for i in range(2))
-    q_actor = min_q_pi if actor_q == "min" else q_pi[0]
-    j_pi = (ALPHA * logp - q_actor).mean()  # Eq. 12
-    return {"loss_value": j_v, "loss_qvalue": j_q, "loss_actor": j_pi, "entropy": -logp.mean()}
+    nets = {
+        "actor": algo.actor_net[0],
+        "q": lambda i, obs, act: q_net(algo, i, torch.cat([obs, act], -1)),
+        "v": lambda obs: algo.v(obs).squeeze(-1),
+        "v_target": lambda obs: algo.v_target(obs).squeeze(-1),
+    }
+    return sac_v_paper_losses(
+        nets, batch, seed, actor_q, alpha=ALPHA, reward_scale=REWARD_SCALE, gamma=GAMMA
+    )
 
 
 @pytest.mark.parametrize("n", [17, 1])

@@ -30,21 +30,36 @@ def flat(params) -> torch.Tensor:
     return torch.cat([p.detach().flatten() for p in params.values(True, True)]).clone()
 
 
-@pytest.mark.parametrize("delay", [2, 3])
-def test_actor_and_targets_change_only_every_policy_delay_updates(env, delay):
-    algo = make_algo(env, policy_delay=delay)
+def torchrl_parts(algo: TD3) -> dict:
     loss = algo.loss
-    parts = {
-        "critic": loss.qvalue_network_params,
-        "actor": loss.actor_network_params,
-        "target_actor": loss.target_actor_network_params,
-        "target_critic": loss.target_qvalue_network_params,
+    return {
+        "critic": flat(loss.qvalue_network_params),
+        "actor": flat(loss.actor_network_params),
+        "target_actor": flat(loss.target_actor_network_params),
+        "target_critic": flat(loss.target_qvalue_network_params),
     }
+
+
+def fused_parts(algo: FusedTD3) -> dict:
+    return {
+        "critic": algo.flat_q.clone(),
+        "actor": algo.flat_actor.clone(),
+        "target_actor": algo.flat_actor_target.clone(),
+        "target_critic": algo.flat_q_target.clone(),
+    }
+
+
+@pytest.mark.parametrize("delay", [2, 3])
+@pytest.mark.parametrize("cls, parts", [(TD3, torchrl_parts), (FusedTD3, fused_parts)])
+def test_actor_and_targets_change_only_every_policy_delay_updates(env, delay, cls, parts):
+    torch.manual_seed(0)
+    algo = cls(env, hidden_sizes=(32, 32), gamma=GAMMA, policy_delay=delay)
     batch = fixed_batch(env, 17)
     for call in range(2 * delay + 1):
-        before = {k: flat(v) for k, v in parts.items()}
+        before = parts(algo)
         algo.update(batch.clone())
-        changed = {k: not torch.equal(before[k], flat(v)) for k, v in parts.items()}
+        after = parts(algo)
+        changed = {k: not torch.equal(before[k], after[k]) for k in before}
         delayed = call % delay == 0  # the 1st, (d+1)-th, ... call
         assert changed == {
             "critic": True,
@@ -173,30 +188,6 @@ def test_fused_agrees_with_torchrl_step_by_step(env, policy_noise):
     torch.testing.assert_close(fused_q0, ref_q0.data, rtol=1e-4, atol=1e-6)
     target_q0 = ref.loss.target_qvalue_network_params[0]["module", "net", "0", "weight"]
     torch.testing.assert_close(fused.q_target.layers()[0][0][0], target_q0.data)
-
-
-@pytest.mark.parametrize("delay", [2, 3])
-def test_fused_actor_and_targets_change_only_every_policy_delay_updates(env, delay):
-    torch.manual_seed(0)
-    algo = FusedTD3(env, hidden_sizes=(32, 32), policy_delay=delay)
-    parts = {
-        "critic": algo.flat_q,
-        "actor": algo.flat_actor,
-        "target_actor": algo.flat_actor_target,
-        "target_critic": algo.flat_q_target,
-    }
-    batch = fixed_batch(env, 17)
-    for call in range(2 * delay + 1):
-        before = {k: v.clone() for k, v in parts.items()}
-        algo.update(batch.clone())
-        changed = {k: not torch.equal(before[k], v) for k, v in parts.items()}
-        delayed = call % delay == 0
-        assert changed == {
-            "critic": True,
-            "actor": delayed,
-            "target_actor": delayed,
-            "target_critic": delayed,
-        }, call
 
 
 def test_fused_acting_policy_uses_the_trained_actor(env):

@@ -96,7 +96,7 @@ def bounded_deterministic_actor(
     env's action bounds (max_val = 1 spans them, max_val < 1 a centred part of them)."""
     if not 0 < max_val <= 1:
         raise ValueError(f"max_val must be in (0, 1], got {max_val}")
-    low, high = _bounds(env, device)
+    low, high = action_bounds(env, device)
     mid, half = (high + low) / 2, max_val * (high - low) / 2
     net = TensorDictModule(
         mlp(obs_dim(env), act_dim(env), hidden, device),
@@ -113,7 +113,7 @@ def gaussian_exploration(actor, env, sigma: float, device) -> TensorDictSequenti
     TorchRL's module adds the noise only in RANDOM exploration mode (the collector), never
     in DETERMINISTIC mode (evaluation). sigma is constant: it is never annealed.
     """
-    low, high = _bounds(env, device)
+    low, high = action_bounds(env, device)
     noise = AdditiveGaussianModule(
         spec=env.action_spec.to(device), sigma_init=float(sigma), sigma_end=float(sigma)
     ).to(device)
@@ -121,7 +121,8 @@ def gaussian_exploration(actor, env, sigma: float, device) -> TensorDictSequenti
     return TensorDictSequential(actor, noise)
 
 
-def _bounds(env, device) -> tuple[torch.Tensor, torch.Tensor]:
+def action_bounds(env, device) -> tuple[torch.Tensor, torch.Tensor]:
+    """(low, high) of the env's action space, float32 on ``device``."""
     space = env.action_spec.space
     return space.low.to(device).float(), space.high.to(device).float()
 
@@ -146,7 +147,7 @@ def squashed_gaussian_policy(net: nn.Module, env, device) -> TensorDictModule:
     """The acting half of a tanh-Gaussian actor, without building a distribution each step
     (the collector calls it once per frame; TorchRL's ``ProbabilisticActor`` costs about
     1 ms a call there). Samples the same law as ``tanh_gaussian_actor``."""
-    low, high = _bounds(env, device)
+    low, high = action_bounds(env, device)
     return TensorDictModule(
         _SquashedGaussianAct(net, low, high), in_keys=["observation"], out_keys=["action"]
     )

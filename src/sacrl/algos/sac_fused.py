@@ -58,8 +58,7 @@ class FusedSAC:
             math.log(alpha_init), device=self.device, requires_grad=learn_alpha
         )
         self.target_entropy = float(-a if target_entropy == "auto" else target_entropy)
-        space = env.action_spec.space
-        self.low, self.high = space.low.to(self.device), space.high.to(self.device)
+        self.low, self.high = nets.action_bounds(env, self.device)
         self.flat_actor = flatten_(self.actor_net.parameters())
         self.flat_q = flatten_(self.q.parameters())
         self.flat_q_target = flatten_(self.q_target.parameters())

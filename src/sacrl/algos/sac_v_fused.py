@@ -56,7 +56,7 @@ class FusedSACV:
         self.v_target = nets.mlp(o, 1, hidden_sizes, self.device)
         self.v_target.load_state_dict(self.v.state_dict())
         self.v_target.requires_grad_(False)
-        self.low, self.high = (b.to(self.device) for b in nets._bounds(env, self.device))
+        self.low, self.high = nets.action_bounds(env, self.device)
         self.flat_actor = flatten_(self.actor_net.parameters())
         self.flat_q = flatten_(self.q.parameters())
         self.flat_v = flatten_(self.v.parameters())

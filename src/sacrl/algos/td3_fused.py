@@ -60,7 +60,7 @@ class FusedTD3:
         for target in (self.actor_target, self.q_target):
             target.requires_grad_(False)
 
-        self.low, self.high = (b.to(self.device) for b in nets._bounds(env, self.device))
+        self.low, self.high = nets.action_bounds(env, self.device)
         mid, half_range = (self.high + self.low) / 2, (self.high - self.low) / 2
         self.act_mid, self.act_half = mid, max_val * half_range  # a = mid + half tanh(x)
         self.policy_noise = policy_noise * half_range  # fractions of the half action range
