@@ -26,6 +26,9 @@ RESULTS = Path(__file__).parent / "results"
 # can turn the same grid into a report.
 RUN_DIRS = Path(__file__).resolve().parents[1] / "outputs" / "learning"
 CURVES = RESULTS / "learning"
+# sacrl's curves from before the speed work of issue 8 (session 2's code, commit 01e8f53),
+# kept to check that the fused updates lost no learning.
+BEFORE = RESULTS / "learning_before"
 FRAMES, EVERY, EPISODES, WARMUP = 50_000, 5_000, 10, 1_000
 RUNS = [("sacrl", "sac"), ("sacrl", "sac_v"), ("sacrl", "td3"), ("sb3", "sac"), ("sb3", "td3")]
 POINTS = (10_000, 25_000, 50_000)
@@ -137,18 +140,12 @@ def launch(job: tuple[str, str, int], frames: int) -> str:
     return status
 
 
-def summary() -> str:
-    runs = [json.loads(p.read_text()) for p in sorted(CURVES.glob("*.json"))]
+def load(folder: Path) -> list[dict]:
+    return [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
+
+
+def table(runs: list[dict]) -> list[str]:
     lines = [
-        "# Learning on Reacher-v5",
-        "",
-        "`python bench/learning.py --jobs 2` (one torch thread per run, two runs at a "
-        "time on 2 cores; wall time per run includes evaluation)",
-        "",
-        "Cells: mean +- population std over seeds of the deterministic evaluation return "
-        "(10 episodes). Wall times are not a speed benchmark: the runs shared the 2 cores "
-        "with each other and often with test suites (see bench/results/throughput.md).",
-        "",
         "| tool | algo | seeds | "
         + " | ".join(f"{p // 1000}k" for p in POINTS)
         + " | wall s (median) |",
@@ -160,13 +157,72 @@ def summary() -> str:
             continue
         cells = []
         for point in POINTS:
-            vals = [dict(map(tuple, r["curve"])).get(point) for r in mine]
-            vals = [v for v in vals if v is not None]
+            vals = values_at(mine, point)
             sd = statistics.pstdev(vals) if len(vals) > 1 else 0.0
             cells.append(f"{statistics.mean(vals):.2f} +- {sd:.2f}" if vals else "-")
         wall = statistics.median(r["wall_s"] for r in mine)
         lines.append(f"| {tool} | {algo} | {len(mine)} | " + " | ".join(cells) + f" | {wall:.0f} |")
+    return lines
+
+
+def values_at(runs: list[dict], point: int) -> list[float]:
+    vals = [dict(map(tuple, r["curve"])).get(point) for r in runs]
+    return [v for v in vals if v is not None]
+
+
+def before_after(now: list[dict], before: list[dict]) -> list[str]:
+    """sacrl now against the same seeds before the speed work: the difference of means
+    and its standard error (Welch), so "within noise" is a number, not a word."""
+    lines = [
+        "| algo | point | before | now | now - before | s.e. | within 2 s.e. |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for algo in ("sac", "sac_v", "td3"):
+        a = [r for r in now if r["tool"] == "sacrl" and r["algo"] == algo]
+        b = [r for r in before if r["algo"] == algo]
+        if not a or not b:
+            continue
+        for point in POINTS:
+            va, vb = values_at(a, point), values_at(b, point)
+            if len(va) < 2 or len(vb) < 2:
+                continue
+            diff = statistics.mean(va) - statistics.mean(vb)
+            se = (statistics.variance(va) / len(va) + statistics.variance(vb) / len(vb)) ** 0.5
+            lines.append(
+                f"| {algo} | {point // 1000}k | {statistics.mean(vb):.2f} (n={len(vb)}) | "
+                f"{statistics.mean(va):.2f} (n={len(va)}) | {diff:+.2f} | {se:.2f} | "
+                f"{'yes' if abs(diff) <= 2 * se else 'NO'} |"
+            )
+    return lines
+
+
+def summary() -> str:
+    runs = load(CURVES)
+    lines = [
+        "# Learning on Reacher-v5",
+        "",
+        "`python bench/learning.py --jobs 2` (seeds 0-4; one torch thread per run, two runs at a "
+        "time on 2 cores; wall time per run includes evaluation)",
+        "",
+        "Cells: mean +- population std over seeds of the deterministic evaluation return "
+        "(10 episodes). Wall times are not a speed benchmark: the runs shared the 2 cores "
+        "with each other and often with test suites (see bench/results/throughput.md).",
+        "",
+        *table(runs),
+    ]
     lines += ["", *verdicts(runs)]
+    before = load(BEFORE)
+    if before:
+        lines += [
+            "",
+            "## sacrl before and after the fused updates (issue 8)",
+            "",
+            f"Before: {BEFORE.name}/, session 2's code (TorchRL losses for sac_v and td3, "
+            "per-tensor parameters). Now: the fused updates. Same settings and seeds 0-2; "
+            "the table above may hold more seeds. Welch standard error of the difference.",
+            "",
+            *before_after(runs, before),
+        ]
     text = "\n".join(lines) + "\n"
     (RESULTS / "learning.md").write_text(text)
     return text
@@ -210,7 +266,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--child", nargs=3, metavar=("TOOL", "ALGO", "SEED"))
     p.add_argument("--frames", type=int, default=FRAMES)
-    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--summary", action="store_true")
     args = p.parse_args()
