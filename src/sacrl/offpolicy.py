@@ -136,19 +136,27 @@ class OffPolicyLoop:
         self.counters.episodes += int(flat["next", "done"].sum())
 
     def _learn(self) -> None:
+        n = self.updates_due()
+        for batch in self.sample(n):
+            self.acc.add_update(self.algo.update(batch))
+        self.counters.updates += n
+
+    def updates_due(self) -> int:
+        """How many gradient updates the frames collected so far have earned now."""
         ready = max(self.s.init_random_frames, self.s.batch_size)
         if self.counters.frames < ready:
-            return
+            return 0
         self.counters.update_credit += self.s.utd_ratio * self.s.frames_per_batch
         n = int(self.counters.update_credit)
         self.counters.update_credit -= n
+        return n
+
+    def sample(self, n: int) -> tuple:
+        """``n`` training batches. One draw of n batches: one gather instead of n (same
+        distribution, fewer calls)."""
         if n == 0:
-            return
-        # One draw of n batches: one gather instead of n (same distribution, fewer calls).
-        batches = self.buffer.sample(n * self.s.batch_size).split(self.s.batch_size)
-        for batch in batches:
-            self.acc.add_update(self.algo.update(batch))
-        self.counters.updates += n
+            return ()
+        return self.buffer.sample(n * self.s.batch_size).split(self.s.batch_size)
 
     def _hooks(self, before: int) -> None:
         after = self.counters.frames

@@ -133,7 +133,16 @@ def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
     return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size, device=device))
 
 
-def build_loop(cfg: DictConfig, run_dir: Path, sink, frames_done: int = 0) -> OffPolicyLoop:
+def make_algo(cfg: DictConfig):
+    """env, device -> the algorithm of ``cfg.algo``."""
+    return instantiate(cfg.algo, _convert_="all")
+
+
+def build_loop(
+    cfg: DictConfig, run_dir: Path, sink, frames_done: int = 0, algo_factory=None
+) -> OffPolicyLoop:
+    """The loop of one run; ``algo_factory(env, device)`` builds its algorithm (by default
+    from ``cfg.algo``; a seed group passes its seeds' views)."""
     device = torch.device(cfg.device)
     env_cfg = start_config(cfg.env)  # every leg working until a scheduled switch
     train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.get("env_workers", 1))
@@ -141,7 +150,7 @@ def build_loop(cfg: DictConfig, run_dir: Path, sink, frames_done: int = 0) -> Of
         env_cfg, seed=cfg.seed + EVAL_SEED_OFFSET, device="cpu", render_size=eval_render_size(cfg)
     )
     # Shapes from the unbatched eval env: a ParallelEnv's specs lead with the worker dim.
-    algo = instantiate(cfg.algo, _convert_="all")(eval_env, device=device)
+    algo = (algo_factory or make_algo(cfg))(eval_env, device=device)
     collector = Collector(
         train_env,
         algo.policy,
@@ -199,11 +208,13 @@ def _reason(err: Exception) -> str:
     return f"{type(err).__name__}: {(telling or lines or [''])[0]}"[:300]
 
 
-def start_loop(cfg: DictConfig, run_dir: Path, sink, state: dict | None) -> OffPolicyLoop:
+def start_loop(
+    cfg: DictConfig, run_dir: Path, sink, state: dict | None, algo_factory=None
+) -> OffPolicyLoop:
     """The loop, resumed from ``state`` (a checkpoint of this run folder) or, when there is
     none, started from ``cfg.init_from``'s networks: resume wins."""
     frames_done = state["counters"]["frames"] if state else 0
-    loop = build_loop(cfg, run_dir, sink, frames_done)
+    loop = build_loop(cfg, run_dir, sink, frames_done, algo_factory)
     try:
         if state is not None:
             loop.load_state_dict(state)
@@ -261,6 +272,8 @@ def train(cfg: DictConfig, run_dir: str | Path) -> dict:
     opened = opened_run
     if cfg.algo.get("loop") == "evolution":  # algo=es: the population loop (issue 6)
         from sacrl.evolution import opened_run as opened
+    elif int(cfg.get("seeds_per_process") or 1) > 1:  # K seeds, one stacked update (issue 8)
+        from sacrl.seed_group import opened_group as opened
     try:
         with opened(cfg, run_dir) as loop, GracefulStop() as stop:
             loop.stop_requested = stop.requested

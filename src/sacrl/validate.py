@@ -159,6 +159,25 @@ def validate(cfg: DictConfig) -> None:
     check_device(str(cfg.device))
     validate_env(cfg)
     validate_video(cfg)
+    validate_seed_group(cfg)
+
+
+def validate_seed_group(cfg: DictConfig) -> None:
+    """``seeds_per_process=K`` (issue 8): K seeds in one process, for SAC's fused update."""
+    k = cfg.get("seeds_per_process", 1)
+    _check(_positive_int(k), "seeds_per_process", k, "it must be an integer >= 1")
+    if k == 1:
+        return
+    target = str(cfg.algo.get("_target_", ""))
+    sac = target.endswith("sac.make_sac") and cfg.algo.get("impl", "fused") == "fused"
+    _check(
+        sac,
+        "seeds_per_process",
+        k,
+        "several seeds in one process are built for algo=sac with algo.impl=fused only "
+        f"(this run's algo is {target.split('.')[-2] if '.' in target else target!r}, "
+        f"impl={cfg.algo.get('impl')!r}); use 1, or a multirun over seed=",
+    )
 
 
 def validate_video(cfg: DictConfig) -> None:

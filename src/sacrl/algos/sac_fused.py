@@ -129,10 +129,14 @@ class FusedSAC:
 
 
 def squashed_sample(actor_net, obs, low, high) -> tuple[torch.Tensor, torch.Tensor]:
-    """a = low + (high - low) (tanh(mu + sigma eps) + 1) / 2 with eps ~ N(0, I), and
-    log pi(a|s) of that draw (Gaussian density, tanh and affine Jacobians)."""
+    """A reparameterised draw of the actor's squashed Gaussian at ``obs`` (see ``squash``)."""
     loc, scale = actor_net(obs)
-    eps = torch.randn_like(loc)
+    return squash(loc, scale, torch.randn_like(loc), low, high)
+
+
+def squash(loc, scale, eps, low, high) -> tuple[torch.Tensor, torch.Tensor]:
+    """a = low + (high - low) (tanh(mu + sigma eps) + 1) / 2 for the noise ``eps``
+    (~ N(0, I)), and log pi(a|s) of that draw (Gaussian density, tanh and affine Jacobians)."""
     u = loc + scale * eps
     log_prob = -0.5 * eps.pow(2) - scale.log() - HALF_LOG_2PI
     log_prob = log_prob - 2 * (math.log(2) - u - F.softplus(-2 * u))  # tanh Jacobian

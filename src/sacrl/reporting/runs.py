@@ -169,6 +169,10 @@ def load_run(path: Path) -> Run:
 
 
 def is_run_dir(path: Path) -> bool:
+    """A run's folder; a seed group's folder (``seeds_per_process``) is not one: its
+    seeds' run folders are inside it."""
+    if (path / "seed_group.json").exists():
+        return False
     return (path / "config.yaml").exists() or (path / ".hydra" / "config.yaml").exists()
 
 

@@ -1,0 +1,157 @@
+"""seeds_per_process=K (issue 8): K SAC seeds in one process, one stacked update."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+
+from sacrl import checkpoint as ckpt
+from sacrl.algos.sac_fused import KEYS, FusedSAC
+from sacrl.algos.sac_seeds import SeedStackedSAC
+from sacrl.app import config_dir
+from sacrl.envs import make_env
+from sacrl.errors import ConfigError
+from sacrl.reporting.runs import find_runs, group_runs
+from sacrl.run import train
+from tests.conftest import make_cfg
+from tests.test_run import flat_params, rows
+
+GROUP = ["seeds_per_process=2", "total_frames=400", "eval_every=200", "ckpt_every=200"]
+
+
+def test_a_seed_does_not_depend_on_the_seeds_beside_it(tmp_path):
+    """Seed 1 beside seed 0 (first of its group) and beside seed 2 (second of its group):
+    the same metrics and the same final state, bit for bit; and what a lone run of seed 1
+    gives, up to float rounding of the stacked reductions."""
+    train(make_cfg(*GROUP, "seed=0"), tmp_path / "a")
+    train(make_cfg(*GROUP, "seed=1"), tmp_path / "b")
+    beside_0, beside_2 = tmp_path / "a" / "seed1", tmp_path / "b" / "seed1"
+    assert rows(beside_0) == rows(beside_2)
+    assert torch.equal(flat_params(beside_0), flat_params(beside_2))
+    assert rows(tmp_path / "a" / "seed0") != rows(beside_0)  # the seeds do differ
+
+    lone = tmp_path / "lone"
+    train(make_cfg(*GROUP[1:], "seed=1"), lone)
+    assert [r["frames"] for r in rows(lone)] == [r["frames"] for r in rows(beside_0)]
+    torch.testing.assert_close(flat_params(beside_0), flat_params(lone), atol=1e-5, rtol=1e-4)
+    evals = [
+        (float(a["eval/return_mean"]), float(b["eval/return_mean"]))
+        for a, b in zip(rows(beside_0), rows(lone), strict=True)
+        if a["eval/return_mean"]
+    ]
+    assert len(evals) == 2
+    for mine, alone in evals:
+        assert mine == pytest.approx(alone, rel=1e-3)
+
+
+def test_each_seed_writes_a_run_folder_like_a_lone_run(tmp_path):
+    summary = train(make_cfg(*GROUP, "seed=3"), tmp_path / "g")
+    assert summary["status"] == "done" and summary["frames"] == 400
+    root = tmp_path / "g"
+    assert json.loads((root / "seed_group.json").read_text())["seeds"] == [3, 4]
+    lone = tmp_path / "lone"
+    train(make_cfg(*GROUP[1:], "seed=3"), lone)
+    for seed in (3, 4):
+        folder = root / f"seed{seed}"
+        saved = OmegaConf.load(folder / "config.yaml")
+        assert saved.seed == seed and saved.seeds_per_process == 1
+        assert json.loads((folder / "status.json").read_text())["status"] == "done"
+        assert list(rows(folder)[0]) == list(rows(lone)[0])  # the same columns
+        assert ckpt.load(folder / "ckpt" / ckpt.LAST)["counters"]["frames"] == 400
+    # A report of the group's folder sees two seeds of one experiment, not the group.
+    groups, _ = group_runs(find_runs([root]))
+    assert len(groups) == 1 and sorted(groups[0].seeds) == [3, 4]
+    # A seed's checkpoint is a lone run's: the seed goes on alone from where it stopped.
+    folder = root / "seed4"
+    cfg = OmegaConf.load(folder / "config.yaml")
+    cfg.total_frames = 500
+    assert train(cfg, folder)["frames"] == 500
+    assert int(rows(folder)[-1]["frames"]) == 500
+
+
+def test_group_resume_continues_exactly(tmp_path):
+    """A group stopped at 210 frames (mid-episode: Reacher episodes are 50 frames long)
+    and resumed to 420 equals one group run straight to 420, for every seed."""
+    common = [*GROUP[:1], "frames_per_batch=30", "eval_every=210", "ckpt_every=210"]
+    whole, split = tmp_path / "whole", tmp_path / "split"
+    train(make_cfg(*common, "total_frames=420"), whole)
+    train(make_cfg(*common, "total_frames=210"), split)
+    train(make_cfg(*common, "total_frames=420"), split)
+    for seed in (0, 1):
+        assert rows(split / f"seed{seed}") == rows(whole / f"seed{seed}")
+        assert torch.equal(flat_params(split / f"seed{seed}"), flat_params(whole / f"seed{seed}"))
+
+
+@pytest.mark.parametrize("batch", [33, 8])
+def test_stacked_update_equals_each_seeds_own_update(batch):
+    """Three lone FusedSACs (different weights) and the group made from them, one update on
+    each seed's own batch with the same noise: the same losses, parameters and Adam moments
+    (twice, so the second update starts from moments the group converted)."""
+    env = make_env(OmegaConf.load(config_dir() + "/env/reacher.yaml"), seed=0)
+    lones = []
+    for seed in range(3):
+        torch.manual_seed(seed)
+        lones.append(FusedSAC(env, hidden_sizes=(16, 16)))
+    torch.manual_seed(99)
+    group = SeedStackedSAC(FusedSAC(env, hidden_sizes=(16, 16)), 3)
+    for k, lone in enumerate(lones):
+        group.load_seed_state(k, lone.state_dict())
+    for step in range(2):
+        batches = [_batch(batch, seed=10 * step + k) for k in range(3)]
+        noise = []
+        for k, (lone, b) in enumerate(zip(lones, batches, strict=True)):
+            torch.manual_seed(1000 + 10 * step + k)  # the noise a lone update draws ...
+            expected = lone.update(b)
+            torch.manual_seed(1000 + 10 * step + k)  # ... drawn again for the group
+            noise.append(group.draw_noise(1, batch)[0])
+            lone.expected = expected
+        out = group.update(batches, torch.stack(noise))
+        for k, lone in enumerate(lones):
+            got = dict(zip(KEYS, out[k], strict=True))
+            for key in KEYS:
+                torch.testing.assert_close(got[key], lone.expected[key], rtol=1e-5, atol=1e-6)
+            mine, theirs = group.seed_state(k), lone.state_dict()
+            for net in ("actor", "q", "q_target"):
+                for name, value in theirs[net].items():
+                    torch.testing.assert_close(mine[net][name], value, rtol=1e-5, atol=1e-6)
+            torch.testing.assert_close(mine["log_alpha"], theirs["log_alpha"])
+            for i, moments in theirs["optimizer"]["state"].items():
+                for m in ("step", "exp_avg", "exp_avg_sq"):
+                    torch.testing.assert_close(
+                        mine["optimizer"]["state"][i][m], moments[m], rtol=1e-5, atol=1e-7
+                    )
+
+
+def _batch(n: int, seed: int) -> TensorDict:
+    g = torch.Generator().manual_seed(seed)
+    return TensorDict(
+        {
+            "observation": torch.randn(n, 10, generator=g),
+            "action": torch.rand(n, 2, generator=g) * 2 - 1,
+            "next": {
+                "observation": torch.randn(n, 10, generator=g),
+                "reward": torch.randn(n, 1, generator=g),
+                "terminated": torch.rand(n, 1, generator=g) < 0.2,
+            },
+        },
+        batch_size=[n],
+    )
+
+
+@pytest.mark.parametrize(
+    "overrides,words",
+    [
+        (["seeds_per_process=0"], "seeds_per_process=0"),
+        (["seeds_per_process=2", "algo=td3"], "seeds_per_process=2"),
+        (["seeds_per_process=2", "algo.impl=torchrl"], "impl='torchrl'"),
+    ],
+)
+def test_bad_seed_group_settings_name_the_key(overrides, words, tmp_path):
+    with pytest.raises(ConfigError, match="seeds_per_process") as err:
+        train(make_cfg(*overrides), tmp_path / "run")
+    assert words in str(err.value)
+    assert not (tmp_path / "run").exists()
