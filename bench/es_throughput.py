@@ -39,7 +39,7 @@ from sacrl.population import make_pool
 RESULTS = Path(__file__).parent / "results"
 # name: (env config as conf/env gives it, population, episode limit)
 CASES = {
-    "Ant": ({"id": "Ant-v5", "kwargs": {}}, 64, 200),
+    "Ant": ({"id": "sacrl/AntLegs-v0", "kwargs": {}}, 64, 200),  # env=ant: Ant-v5, lean step
     "Reacher": ({"id": "sacrl/Reacher-v0", "kwargs": {}}, 256, 50),
 }
 HIDDEN = (40, 40)

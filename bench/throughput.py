@@ -2,8 +2,8 @@
 
 Batch 256, 256-256 networks, one gradient update per env frame, the same random warm-up,
 the same torch thread count; evaluation off. Both tools step the same gymnasium env: the one
-sacrl's env config names (``sacrl/Reacher-v0`` for Reacher-v5: Reacher-v5's dynamics and
-reward with a leaner step, tested bit for bit against it; ``Ant-v5`` itself). Each
+sacrl's env config names (``sacrl/Reacher-v0`` for Reacher-v5 and ``sacrl/AntLegs-v0``
+for Ant-v5: their dynamics and reward with a leaner step, tested bit for bit). Each
 measurement is a fresh subprocess, the tools alternate, and the table quotes medians of env
 frames per second over the learning phase (warm-up excluded) and their ratio.
 

@@ -101,4 +101,4 @@ def test_wheel_carries_conf_and_runs_from_it(tmp_path):
     assert where.stdout.strip() == str(tmp_path / "site" / "sacrl" / "conf")
     out = sacrl("env=ant", "--cfg", "job", cwd=elsewhere, env=env)
     assert out.returncode == 0, out.stderr
-    assert "id: Ant-v5" in out.stdout
+    assert "id: sacrl/AntLegs-v0" in out.stdout

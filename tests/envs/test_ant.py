@@ -112,3 +112,37 @@ def test_torchrl_specs():
     env = make_env({"id": ENV_ID, "kwargs": {"disabled_legs": [4]}}, seed=0)
     check_env_specs(env)
     assert env.observation_spec["observation"].shape[-1] == 105
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"include_cfrc_ext_in_observation": False}])
+def test_step_is_gymnasium_ant_v5_bit_for_bit(kwargs):
+    """Our leaner step gives exactly Ant-v5's observation, reward, termination and info,
+    through falls (strong random actions make the ant unhealthy: terminated=True)."""
+    from gymnasium.envs.mujoco.ant_v5 import AntEnv
+
+    ours, ref = AntLegsEnv(**kwargs), AntEnv(**kwargs)
+    rng = np.random.default_rng(0)
+    terminations = 0
+    for episode in range(3):
+        a, _ = ours.reset(seed=episode)
+        b, _ = ref.reset(seed=episode)
+        np.testing.assert_array_equal(a, b)
+        for t in range(300):
+            action = rng.uniform(-1, 1, 8).astype(np.float32 if t % 2 else np.float64)
+            mine, theirs = ours.step(action), ref.step(action)
+            np.testing.assert_array_equal(mine[0], theirs[0])
+            assert mine[0].dtype == theirs[0].dtype
+            assert mine[1] == theirs[1] and mine[2] == theirs[2] and mine[3] == theirs[3]
+            assert {k: v for k, v in mine[4].items() if k != "working_legs"} == theirs[4]
+            assert mine[4]["working_legs"] == 4
+            if theirs[2]:
+                terminations += 1
+                break
+    assert terminations  # the unhealthy branch was compared too
+
+
+def test_step_rejects_a_wrong_action_shape():
+    env = AntLegsEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action shape"):
+        env.step(np.zeros(3))

@@ -85,6 +85,8 @@ class AntLegsEnv(AntEnv):
         self._rgba = self.model.geom_rgba.copy()
         self._disabled: tuple[int, ...] = ()
         self.set_disabled_legs(legs)
+        self._main_body_id = self.model.body(self._main_body).id  # main_body: index or name
+        self._step_dt = self.dt
 
     @property
     def disabled_legs(self) -> tuple[int, ...]:
@@ -113,9 +115,49 @@ class AntLegsEnv(AntEnv):
         self.set_disabled_legs(state["disabled_legs"])
 
     def step(self, action):
-        obs, reward, terminated, truncated, info = super().step(action)
-        info["working_legs"] = self.working_legs
-        return obs, reward, terminated, truncated, info
+        """Ant-v5's step with its lookups done once: the same simulation calls and the same
+        observation, reward, termination and info (a test compares them with gymnasium's
+        ``AntEnv.step`` bit for bit), plus ``working_legs``. ES rollouts are almost all env
+        steps, so its Python cost counts there."""
+        model, data = self.model, self.data
+        if np.shape(action) != (model.nu,):
+            raise ValueError(f"action shape {np.shape(action)}, expected ({model.nu},)")
+        body = self._main_body_id
+        xy_before = data.xpos[body, :2].copy()
+        data.ctrl[:] = action
+        mujoco.mj_step(model, data, nstep=self.frame_skip)
+        mujoco.mj_rnePostConstraint(model, data)  # as gymnasium's MujocoEnv does
+        x_velocity, y_velocity = (data.xpos[body, :2] - xy_before) / self._step_dt
+        qpos, qvel = data.qpos, data.qvel
+        contact = np.clip(data.cfrc_ext, *self._contact_force_range)
+        parts = [qpos[2:] if self._exclude_current_positions_from_observation else qpos, qvel]
+        if self._include_cfrc_ext_in_observation:
+            parts.append(contact[1:].ravel())
+        obs = np.concatenate(parts)
+        min_z, max_z = self._healthy_z_range
+        healthy = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
+        healthy = healthy and min_z <= qpos[2] <= max_z
+        forward_reward = x_velocity * self._forward_reward_weight
+        healthy_reward = healthy * self._healthy_reward
+        ctrl_cost = self._ctrl_cost_weight * np.sum(np.square(action))
+        contact_cost = self._contact_cost_weight * np.sum(np.square(contact))
+        reward = (forward_reward + healthy_reward) - (ctrl_cost + contact_cost)
+        info = {
+            "x_position": qpos[0],
+            "y_position": qpos[1],
+            "distance_from_origin": np.linalg.norm(qpos[0:2], ord=2),
+            "x_velocity": x_velocity,
+            "y_velocity": y_velocity,
+            "reward_forward": forward_reward,
+            "reward_ctrl": -ctrl_cost,
+            "reward_contact": -contact_cost,
+            "reward_survive": healthy_reward,
+            "working_legs": self.working_legs,
+        }
+        if self.render_mode == "human":
+            self.render()
+        terminated = (not healthy) and self._terminate_when_unhealthy
+        return obs, reward, terminated, False, info
 
     def _get_reset_info(self) -> dict:
         return {**super()._get_reset_info(), "working_legs": self.working_legs}
