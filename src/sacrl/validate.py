@@ -156,6 +156,14 @@ def validate(cfg: DictConfig) -> None:
     _check(isinstance(cfg.seed, int), "seed", cfg.seed, "it must be an integer")
     impl = cfg.algo.get("impl")
     _check(impl in (None, "fused", "torchrl"), "algo.impl", impl, "use fused or torchrl")
+    precision = cfg.algo.get("precision", "fp32")
+    _check(precision in ("fp32", "bf16"), "algo.precision", precision, "use fp32 or bf16")
+    _check(
+        precision == "fp32" or impl == "fused",
+        "algo.precision",
+        precision,
+        f"bf16 is built into the fused update only (algo.impl={impl!r})",
+    )
     check_device(str(cfg.device))
     validate_env(cfg)
     validate_video(cfg)

@@ -155,3 +155,27 @@ def test_acting_policy_samples_the_squashed_gaussian(env):
         action = algo.policy(td.clone())["action"]
     torch.testing.assert_close(action, torch.tanh(loc + scale * eps))
     assert not torch.allclose(action, torch.tanh(loc))
+
+
+def test_bf16_update_stays_close_to_fp32_and_keeps_fp32_state():
+    """precision=bf16: the same losses and gradients as fp32 up to bf16 rounding of the
+    hidden layers (a few per mille); parameters, gradients and Adam moments stay fp32."""
+    env = make_env(make_cfg().env, seed=0)
+    torch.manual_seed(0)
+    fp32 = FusedSAC(env, hidden_sizes=(64, 64))
+    torch.manual_seed(0)
+    bf16 = FusedSAC(env, hidden_sizes=(64, 64), precision="bf16")
+    batch = fixed_batch(env, 64)
+    torch.manual_seed(1)
+    a = fp32.update(batch)
+    torch.manual_seed(1)
+    b = bf16.update(batch)
+    for key in ("loss_qvalue", "loss_actor"):
+        assert b[key].dtype == torch.float32
+        assert b[key].item() == pytest.approx(a[key].item(), rel=1e-2)
+    assert b["loss_qvalue"].item() != a["loss_qvalue"].item()  # bf16 did run
+    for mine, theirs in ((bf16.flat_q, fp32.flat_q), (bf16.flat_actor, fp32.flat_actor)):
+        assert mine.dtype == mine.grad.dtype == torch.float32
+        error = (mine.grad - theirs.grad).norm() / theirs.grad.norm()
+        assert 0 < error < 0.05
+    assert bf16.optimizer.state[bf16.flat_q]["exp_avg"].dtype == torch.float32

@@ -24,7 +24,7 @@ class ClampedGaussianHead(nn.Module):
     """Split an MLP output into (loc, scale) with log-std clamped as in the SAC papers."""
 
     def forward(self, out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        loc, log_std = out.chunk(2, dim=-1)
+        loc, log_std = out.float().chunk(2, dim=-1)  # fp32 even from a bf16 autocast
         return loc, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp()
 
 
@@ -119,6 +119,14 @@ def gaussian_exploration(actor, env, sigma: float, device) -> TensorDictSequenti
     ).to(device)
     noise.std = (high - low) / 2  # per-dimension scale: a fraction of each half range
     return TensorDictSequential(actor, noise)
+
+
+def update_precision(precision: str, device: torch.device):
+    """The autocast an update's forward pass runs under: ``fp32`` (none) or ``bf16`` (matmuls
+    of the hidden layers in bfloat16; parameters, optimiser and outputs stay fp32)."""
+    if precision not in ("fp32", "bf16"):
+        raise ValueError(f"algo.precision={precision!r} is invalid: use fp32 or bf16")
+    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
 
 
 def action_bounds(env, device) -> tuple[torch.Tensor, torch.Tensor]:

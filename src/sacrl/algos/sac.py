@@ -46,8 +46,11 @@ class SAC:
         learn_alpha: bool = True,
         target_entropy: float | str = "auto",
         compile: bool = False,
+        precision: str = "fp32",
         device: str | torch.device = "cpu",
     ):
+        if precision != "fp32":
+            raise ValueError(f"algo.precision={precision!r} needs algo.impl=fused")
         self.device = torch.device(device)
         self.policy = nets.tanh_gaussian_actor(env, hidden_sizes, self.device)
         qnet = nets.qvalue(env, hidden_sizes, self.device)

@@ -43,9 +43,11 @@ class FusedSAC:
         learn_alpha: bool = True,
         target_entropy: float | str = "auto",
         compile: bool = False,
+        precision: str = "fp32",
         device: str | torch.device = "cpu",
     ):
         self.device = torch.device(device)
+        self.precision = nets.update_precision(precision, self.device)
         self.gamma, self.tau = gamma, tau
         self.actor_net = nets.gaussian_head_net(env, hidden_sizes, self.device)
         self.policy = nets.squashed_gaussian_policy(self.actor_net, env, self.device)
@@ -97,7 +99,8 @@ class FusedSAC:
         }
 
     def _update_tensors(self, obs, act, reward, next_obs, terminated) -> torch.Tensor:
-        out = self.losses(obs, act, reward, next_obs, terminated)
+        with self.precision:
+            out = self.losses(obs, act, reward, next_obs, terminated)
         torch._foreach_zero_(self.grads)  # in place: the parameters' grads are views
         (out["loss_qvalue"] + out["loss_actor"] + out["loss_alpha"]).backward()
         self.optimizer.step()

@@ -204,7 +204,8 @@ class SeedStackedSAC:
         its noise. Returns [K, len(KEYS)]: each seed's loss terms, alpha and entropy."""
         seeds = [unpack(b, self.device) for b in batches]
         tensors = [torch.stack(parts) for parts in zip(*seeds, strict=True)]
-        out = self.losses(*tensors, noise.to(self.device))
+        with self.template.precision:
+            out = self.losses(*tensors, noise.to(self.device))
         torch._foreach_zero_(self.grads)
         (out["loss_qvalue"] + out["loss_actor"] + out["loss_alpha"]).sum().backward()
         self.optimizer.step()

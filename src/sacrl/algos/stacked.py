@@ -41,11 +41,13 @@ class StackedMLP(nn.Module):
 
     @staticmethod
     def apply_layers(layers, x: torch.Tensor) -> torch.Tensor:
-        for i, (w, b) in enumerate(layers):
-            x = torch.baddbmm(b, x, w.transpose(1, 2))
-            if i < len(layers) - 1:
-                x = torch.relu(x)
-        return x
+        """Under a bf16 autocast (``precision=bf16``) the hidden layers run in bf16 and the
+        output layer in fp32, so values such as Q keep fp32 resolution."""
+        *hidden, (w_out, b_out) = layers
+        for w, b in hidden:
+            x = torch.relu(torch.baddbmm(b, x, w.transpose(1, 2)))
+        with torch.autocast(x.device.type, enabled=False):
+            return torch.baddbmm(b_out, x.float(), w_out.transpose(1, 2))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.dim() == 2:
