@@ -30,7 +30,16 @@ CURVES = RESULTS / "learning"
 # kept to check that the fused updates lost no learning.
 BEFORE = RESULTS / "learning_before"
 FRAMES, EVERY, EPISODES, WARMUP = 50_000, 5_000, 10, 1_000
-RUNS = [("sacrl", "sac"), ("sacrl", "sac_v"), ("sacrl", "td3"), ("sb3", "sac"), ("sb3", "td3")]
+RUNS = [
+    ("sacrl", "sac"),
+    ("sacrl", "sac_v"),
+    ("sacrl", "td3"),
+    ("sacrl", "sac_bf16"),
+    ("sb3", "sac"),
+    ("sb3", "td3"),
+]
+# Labels that are an algo with settings (issue 8: bf16 matmuls must not cost learning).
+VARIANTS = {"sac_bf16": ["algo=sac", "algo.precision=bf16"]}
 POINTS = (10_000, 25_000, 50_000)
 
 
@@ -91,7 +100,7 @@ def sacrl_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
     from sacrl.run import train
 
     overrides = [
-        f"algo={algo}",
+        *VARIANTS.get(algo, [f"algo={algo}"]),
         "env=reacher",
         f"seed={seed}",
         "threads=1",
@@ -269,6 +278,12 @@ def main() -> None:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--summary", action="store_true")
+    p.add_argument(
+        "--runs",
+        nargs="+",
+        default=[f"{t}:{a}" for t, a in RUNS],
+        help="which tool:algo pairs to run (default: all)",
+    )
     args = p.parse_args()
     if args.child:
         tool, algo, seed = args.child
@@ -278,7 +293,7 @@ def main() -> None:
             (t, a, s)
             for s in args.seeds
             for t, a in RUNS
-            if not (CURVES / f"{t}_{a}_{s}.json").exists()
+            if f"{t}:{a}" in args.runs and not (CURVES / f"{t}_{a}_{s}.json").exists()
         ]
         with ThreadPoolExecutor(args.jobs) as pool:
             list(pool.map(lambda job: launch(job, args.frames), todo))
