@@ -113,8 +113,13 @@ def _obs(env, n: int, scale: float = 1.0) -> TensorDict:
     return TensorDict({"observation": scale * torch.randn(n, o)}, [n])
 
 
-def test_exploration_noise_only_in_random_mode(env):
-    algo = make_algo(env, exploration_noise=0.1)
+@pytest.mark.parametrize("impl", ["torchrl", "fused"])
+def test_exploration_noise_only_in_random_mode(env, impl):
+    if impl == "fused":
+        torch.manual_seed(0)
+        algo = FusedTD3(env, hidden_sizes=(32, 32), exploration_noise=0.1)
+    else:
+        algo = make_algo(env, exploration_noise=0.1)
     td = _obs(env, 4000)
     with torch.no_grad():
         clean = algo.actor(td.clone())["action"]

@@ -121,6 +121,38 @@ def gaussian_exploration(actor, env, sigma: float, device) -> TensorDictSequenti
     return TensorDictSequential(actor, noise)
 
 
+class _TanhExploreAct(nn.Module):
+    """obs -> mid + half tanh(MLP(obs)), plus N(0, std^2) noise clamped onto the bounds
+    when exploring (the collector), without it otherwise (evaluation)."""
+
+    def __init__(self, net: nn.Module, mid, half, noise_std, low, high):
+        super().__init__()
+        self.net = net
+        buffers = dict(mid=mid, span=half, noise_std=noise_std, low=low, high=high)
+        for name, value in buffers.items():
+            self.register_buffer(name, value)
+
+    def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        action = self.mid + self.span * torch.tanh(self.net(observation))
+        if exploration_type() == InteractionType.RANDOM:
+            noise = self.noise_std * torch.randn_like(action)
+            action = (action + noise).clamp(self.low, self.high)
+        return action
+
+
+def tanh_exploration_policy(
+    net: nn.Module, env, sigma: float, device, max_val: float = 1.0
+) -> TensorDictModule:
+    """The acting half of TD3 for the collector and evaluation: the same law as
+    ``bounded_deterministic_actor`` + ``gaussian_exploration`` (noise sigma x half range,
+    projected onto the bounds) in one module, without TorchRL's per-call module chain
+    (about 0.5 ms a frame)."""
+    low, high = action_bounds(env, device)
+    mid, half_range = (high + low) / 2, (high - low) / 2
+    act = _TanhExploreAct(net, mid, max_val * half_range, float(sigma) * half_range, low, high)
+    return TensorDictModule(act, in_keys=["observation"], out_keys=["action"])
+
+
 def update_precision(precision: str, device: torch.device):
     """The autocast an update's forward pass runs under: ``fp32`` (none) or ``bf16`` (matmuls
     of the hidden layers in bfloat16; parameters, optimiser and outputs stay fp32)."""

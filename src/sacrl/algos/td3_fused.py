@@ -49,8 +49,10 @@ class FusedTD3:
         self.gamma, self.tau, self.policy_delay = gamma, tau, int(policy_delay)
         # The acting policy (collector, evaluation) shares its MLP with the update.
         self.actor = nets.bounded_deterministic_actor(env, hidden_sizes, self.device, max_val)
-        self.policy = nets.gaussian_exploration(self.actor, env, exploration_noise, self.device)
         self.actor_mlp = self.actor[0].module
+        self.policy = nets.tanh_exploration_policy(
+            self.actor_mlp, env, exploration_noise, self.device, max_val
+        )
         o, a = nets.obs_dim(env), nets.act_dim(env)
         self.actor_target = nets.mlp(o, a, hidden_sizes, self.device)
         self.actor_target.load_state_dict(self.actor_mlp.state_dict())
