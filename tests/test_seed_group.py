@@ -17,6 +17,7 @@ from sacrl.envs import make_env
 from sacrl.errors import ConfigError
 from sacrl.reporting.runs import find_runs, group_runs
 from sacrl.run import train
+from sacrl.seed_group import opened_group
 from tests.conftest import make_cfg
 from tests.test_run import flat_params, rows
 
@@ -155,3 +156,18 @@ def test_bad_seed_group_settings_name_the_key(overrides, words, tmp_path):
         train(make_cfg(*overrides), tmp_path / "run")
     assert words in str(err.value)
     assert not (tmp_path / "run").exists()
+
+
+def test_every_seed_of_a_group_can_start_from_init_from(tmp_path):
+    """init_from with a group: each seed starts from the other run's networks (a lone
+    run's checkpoint), and then trains on its own."""
+    lone = tmp_path / "lone"
+    train(make_cfg("total_frames=200", "ckpt_every=200", "eval_every=0"), lone)
+    start = ckpt.load(lone / "ckpt" / ckpt.LAST)["algo"]
+    cfg = make_cfg(*GROUP, f"init_from={lone}", "total_frames=100", "init_random_frames=100")
+    with opened_group(cfg, tmp_path / "g") as group:
+        for k in range(2):
+            state = group.group.seed_state(k)
+            for net in ("actor", "q", "q_target"):
+                for name, value in start[net].items():
+                    torch.testing.assert_close(state[net][name], value, rtol=0, atol=0)
