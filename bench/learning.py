@@ -35,11 +35,17 @@ RUNS = [
     ("sacrl", "sac_v"),
     ("sacrl", "td3"),
     ("sacrl", "sac_bf16"),
+    ("sacrl", "sac_fpb1"),
     ("sb3", "sac"),
     ("sb3", "td3"),
 ]
 # Labels that are an algo with settings (issue 8: bf16 matmuls must not cost learning).
-VARIANTS = {"sac_bf16": ["algo=sac", "algo.precision=bf16"]}
+# sac_fpb1: an update after every frame, as Stable-Baselines3 does (train_freq=1), against
+# sacrl's default of 50 frames, then 50 updates (issue 3).
+VARIANTS = {
+    "sac_bf16": ["algo=sac", "algo.precision=bf16"],
+    "sac_fpb1": ["algo=sac", "frames_per_batch=1"],
+}
 POINTS = (10_000, 25_000, 50_000)
 
 
