@@ -6,7 +6,10 @@ Three ways to spend the same machine, interleaved round by round, medians quoted
   tell), the env frames they consumed per second of wall time;
 - ``raw``: the same MuJoCo model stepped by ``mujoco.mj_step(model, data, nstep=frame_skip)``
   (one env step of physics, no Python env code) with random controls, in one worker process
-  per core: the ceiling for any rollout code;
+  per core;
+- ``raw_same``: the same, replaying the start states and controls of one of sacrl's own
+  generations: physics cost depends on the states (Ant's contacts), and random controls
+  visit other states than ES policies do, so this is the like-for-like ceiling;
 - ``sequential``: report 004's ES loop, one member after another through the wrapped
   gymnasium env, one numpy forward per step, in one process (its code used one).
 
@@ -104,6 +107,69 @@ def run_raw(env_cfg, limit, seconds, workers) -> float:
         return sum(steps) / (time.time() - start)
 
 
+def record_generation(env_cfg, population, limit) -> list[tuple]:
+    """The trajectories of one ES generation as sacrl rolls them out: per episode its start
+    state (qpos, qvel after reset) and the controls applied, recorded by wrapping each
+    env's own reset and step."""
+    from sacrl.population import SliceWorker
+
+    env_cfg = {**env_cfg, "max_episode_steps": limit}
+    es = ES(spec_for(env_cfg), population=population, sigma=0.02, seed=0)
+    worker = SliceWorker(env_cfg, es.spec, None)
+    worker._envs(population)
+    episodes, current = [], {}
+    for env in worker.envs:
+        base = env.unwrapped
+
+        def reset(*, seed=None, options=None, _orig=base.reset, _base=base):
+            out = _orig(seed=seed, options=options)
+            episode = (_base.data.qpos.copy(), _base.data.qvel.copy(), [])
+            episodes.append(episode)
+            current[id(_base)] = episode
+            return out
+
+        def step(action, _orig=base.step, _base=base):
+            current[id(_base)][2].append(np.array(action, dtype=np.float64))
+            return _orig(action)
+
+        base.reset, base.step = reset, step
+    worker.run(es.ask(), range(population))
+    worker.close()
+    return [(q, v, np.stack(c)) for q, v, c in episodes if c]
+
+
+def _replay_worker(args) -> int:
+    env_id, kwargs, deadline, episodes = args
+    import sacrl.envs  # noqa: F401
+
+    env = gym.make(env_id, **kwargs).unwrapped
+    model, data, skip = env.model, env.data, env.frame_skip
+    steps = 0
+    while time.time() < deadline:
+        for qpos, qvel, controls in episodes:
+            mujoco.mj_resetData(model, data)
+            data.qpos[:], data.qvel[:] = qpos, qvel
+            mujoco.mj_forward(model, data)
+            for ctrl in controls:
+                data.ctrl[:] = ctrl
+                mujoco.mj_step(model, data, nstep=skip)
+            steps += len(controls)
+    return steps
+
+
+def run_raw_replay(env_cfg, population, limit, seconds, workers) -> float:
+    """``raw`` on sacrl's own trajectories: the recorded states and controls of a generation
+    replayed through bare ``mj_step`` on every core (the physics of exactly the states the
+    rollouts visit; random controls visit other, cheaper ones on Ant)."""
+    episodes = record_generation(env_cfg, population, limit)
+    ctx = mp.get_context("fork")
+    with ctx.Pool(workers) as pool:
+        start = time.time()
+        args = (env_cfg["id"], env_cfg["kwargs"], start + seconds, episodes)
+        steps = pool.map(_replay_worker, [args] * workers)
+        return sum(steps) / (time.time() - start)
+
+
 def run_sequential(env_cfg, population, limit, seconds) -> float:
     """Report 004's loop: member by member, wrapped env, a forward per step, no batching."""
     spec = spec_for(env_cfg)
@@ -148,21 +214,23 @@ def table(record: dict) -> str:
         "",
         "Env frames per second, medians over rounds (methods alternate within a round). "
         "`sacrl`: whole ES generations with one worker per core; `sacrl_1`: one worker; "
-        "`raw`: `mujoco.mj_step` with random controls on every core (the ceiling); "
+        "`raw`: `mujoco.mj_step` with random controls on every core; `raw_same`: bare "
+        "`mj_step` replaying the start states and controls of one of sacrl's generations on "
+        "every core (the ceiling for the states the rollouts really visit); "
         "`sequential`: report 004's member-by-member loop through the wrapped gymnasium env, "
         "one process.",
         "",
-        "| env | sacrl | sacrl_1 | raw | sequential | sacrl / raw (target) | "
-        "sacrl / sequential (target) |",
-        "|---|---|---|---|---|---|---|",
+        "| env | sacrl | sacrl_1 | raw | raw_same | sequential | sacrl / raw (target) | "
+        "sacrl / raw_same (target) | sacrl / sequential (target) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in record["results"].items():
         med, (t_raw, t_seq) = r["median"], TARGETS.get(name, (None, None))
         lines.append(
             f"| {name} (population {r['population']}, episodes <= {r['episode_limit']}) | "
             f"{med['sacrl']:,.0f} | {med['sacrl_1']:,.0f} | {med['raw']:,.0f} | "
-            f"{med['sequential']:,.0f} | {r['vs_raw']:.2f} ({t_raw}) | "
-            f"{r['vs_sequential']:.2f}x ({t_seq}x) |"
+            f"{med['raw_same']:,.0f} | {med['sequential']:,.0f} | {r['vs_raw']:.2f} ({t_raw}) | "
+            f"{r['vs_raw_same']:.2f} ({t_raw}) | {r['vs_sequential']:.2f}x ({t_seq}x) |"
         )
     return "\n".join(lines) + "\nPer-round values: `es_throughput.json`.\n"
 
@@ -178,10 +246,13 @@ def main() -> None:
     results = {}
     for name in args.envs:
         env_cfg, population, limit = CASES[name]
-        runs = {"sacrl": [], "sacrl_1": [], "raw": [], "sequential": []}
+        runs = {"sacrl": [], "sacrl_1": [], "raw": [], "raw_same": [], "sequential": []}
         for r in range(args.repeats):
             runs["sacrl"].append(run_sacrl(env_cfg, population, limit, args.seconds, args.workers))
             runs["raw"].append(run_raw(env_cfg, limit, args.seconds, args.workers))
+            runs["raw_same"].append(
+                run_raw_replay(env_cfg, population, limit, args.seconds, args.workers)
+            )
             runs["sequential"].append(run_sequential(env_cfg, population, limit, args.seconds))
             runs["sacrl_1"].append(run_sacrl(env_cfg, population, limit, args.seconds, 1))
             print(name, r, {k: round(v[-1]) for k, v in runs.items()}, flush=True)
@@ -192,6 +263,7 @@ def main() -> None:
             "runs": runs,
             "median": med,
             "vs_raw": med["sacrl"] / med["raw"],
+            "vs_raw_same": med["sacrl"] / med["raw_same"],
             "vs_sequential": med["sacrl"] / med["sequential"],
             "one_worker_vs_sequential": med["sacrl_1"] / med["sequential"],
         }
@@ -206,7 +278,7 @@ def main() -> None:
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "es_throughput.json").write_text(json.dumps(record, indent=2))
     (RESULTS / "es_throughput.md").write_text(table(record))
-    print(json.dumps({k: {m: v[m] for m in ("median", "vs_raw", "vs_sequential")}
+    print(json.dumps({k: {m: v[m] for m in ("median", "vs_raw", "vs_raw_same", "vs_sequential")}
                       for k, v in results.items()}, indent=1))  # fmt: skip
 
 
