@@ -17,7 +17,7 @@ from sacrl.envs import make_env
 from sacrl.errors import ConfigError
 from sacrl.reporting.runs import find_runs, group_runs
 from sacrl.run import train
-from sacrl.seed_group import opened_group
+from sacrl.seed_group import opened_group, seed_config
 from tests.conftest import make_cfg
 from tests.test_run import flat_params, rows
 
@@ -171,3 +171,11 @@ def test_every_seed_of_a_group_can_start_from_init_from(tmp_path):
             for net in ("actor", "q", "q_target"):
                 for name, value in start[net].items():
                     torch.testing.assert_close(state[net][name], value, rtol=0, atol=0)
+
+
+def test_seed_config_is_a_lone_runs_with_its_own_wandb_name():
+    cfg = make_cfg("seeds_per_process=3", "seed=5", "logger=wandb", "+logger.wandb.name=job")
+    one = seed_config(cfg, 6, first=False)
+    assert one.seed == 6 and one.seeds_per_process == 1 and one.progress is False
+    assert one.logger.wandb.name == "job,seed=6"
+    assert seed_config(cfg, 5, first=True).progress == cfg.progress

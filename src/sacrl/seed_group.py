@@ -80,6 +80,9 @@ def seed_config(cfg: DictConfig, seed: int, first: bool) -> DictConfig:
         one.resume = None
         if not first:
             one.progress = False  # one progress bar for the group: the first seed's
+        wandb = (one.get("logger") or {}).get("wandb")
+        if wandb is not None and wandb.get("name"):  # a grid job's name: one run per seed
+            wandb.name = f"{wandb.name},seed={seed}"
     return one
 
 
