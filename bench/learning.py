@@ -274,7 +274,23 @@ def verdicts(runs: list[dict]) -> list[str]:
                 else "NOT met at " + ", ".join(f"{p // 1000}k" for p in worse)
             )
         )
+        out.append(f"  - sacrl - SB3 (Welch s.e.): {gaps(runs, algo)}")
     return out
+
+
+def gaps(runs: list[dict], algo: str) -> str:
+    """The difference of means against SB3 at each point and its standard error, so a
+    missed target can be told from noise."""
+    cells = []
+    for point in POINTS:
+        a = values_at([r for r in runs if r["tool"] == "sacrl" and r["algo"] == algo], point)
+        b = values_at([r for r in runs if r["tool"] == "sb3" and r["algo"] == algo], point)
+        if len(a) < 2 or len(b) < 2:
+            continue
+        diff = statistics.mean(a) - statistics.mean(b)
+        se = (statistics.variance(a) / len(a) + statistics.variance(b) / len(b)) ** 0.5
+        cells.append(f"{point // 1000}k {diff:+.2f} ({se:.2f})")
+    return ", ".join(cells)
 
 
 def main() -> None:
