@@ -98,13 +98,19 @@ def _raw_worker(args) -> int:
     return steps
 
 
-def run_raw(env_cfg, limit, seconds, workers) -> float:
+def on_every_core(worker, env_cfg, what, seconds, workers) -> float:
+    """Steps per second of ``worker(env id, kwargs, deadline, what)`` in ``workers``
+    processes at once."""
     ctx = mp.get_context("fork")
     with ctx.Pool(workers) as pool:
         start = time.time()
-        args = (env_cfg["id"], env_cfg["kwargs"], start + seconds, limit)
-        steps = pool.map(_raw_worker, [args] * workers)
+        args = (env_cfg["id"], env_cfg["kwargs"], start + seconds, what)
+        steps = pool.map(worker, [args] * workers)
         return sum(steps) / (time.time() - start)
+
+
+def run_raw(env_cfg, limit, seconds, workers) -> float:
+    return on_every_core(_raw_worker, env_cfg, limit, seconds, workers)
 
 
 def record_generation(env_cfg, population, limit) -> list[tuple]:
@@ -162,12 +168,7 @@ def run_raw_replay(env_cfg, population, limit, seconds, workers) -> float:
     replayed through bare ``mj_step`` on every core (the physics of exactly the states the
     rollouts visit; random controls visit other, cheaper ones on Ant)."""
     episodes = record_generation(env_cfg, population, limit)
-    ctx = mp.get_context("fork")
-    with ctx.Pool(workers) as pool:
-        start = time.time()
-        args = (env_cfg["id"], env_cfg["kwargs"], start + seconds, episodes)
-        steps = pool.map(_replay_worker, [args] * workers)
-        return sum(steps) / (time.time() - start)
+    return on_every_core(_replay_worker, env_cfg, episodes, seconds, workers)
 
 
 def run_sequential(env_cfg, population, limit, seconds) -> float:
