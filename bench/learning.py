@@ -36,6 +36,7 @@ RUNS = [
     ("sacrl", "td3"),
     ("sacrl", "sac_bf16"),
     ("sacrl", "sac_fpb1"),
+    ("sacrl", "td3_fpb1"),
     ("sb3", "sac"),
     ("sb3", "td3"),
 ]
@@ -45,6 +46,7 @@ RUNS = [
 VARIANTS = {
     "sac_bf16": ["algo=sac", "algo.precision=bf16"],
     "sac_fpb1": ["algo=sac", "frames_per_batch=1"],
+    "td3_fpb1": ["algo=td3", "frames_per_batch=1"],
 }
 POINTS = (10_000, 25_000, 50_000)
 
