@@ -139,7 +139,7 @@ class SeedGroupLoop:
                 noise.append(self.group.draw_noise(n, loop.s.batch_size))
         noise = torch.stack(noise, 1)  # [n, K, 2, B, act]
         for i in range(n):
-            out = self.group.update([b[i] for b in batches], noise[i]).cpu()
+            out = self.group.update([b[i] for b in batches], noise[i])  # stays on its device
             for loop, values in zip(self.loops, out, strict=True):
                 loop.acc.add_update(dict(zip(KEYS, values, strict=True)))
         for loop in self.loops:

@@ -39,11 +39,9 @@ class SeedStackedSAC:
         self.low, self.high = lone.low, lone.high
         self.target_entropy = lone.target_entropy
         self.learn_alpha = lone.log_alpha.requires_grad
-        hidden = [lin.out_features for lin in _linears(lone.actor_net)[:-1]]
-        o, two_a = (
-            _linears(lone.actor_net)[0].in_features,
-            _linears(lone.actor_net)[-1].out_features,
-        )
+        linears = _linears(lone.actor_net)
+        hidden = [lin.out_features for lin in linears[:-1]]
+        o, two_a = linears[0].in_features, linears[-1].out_features
         with torch.random.fork_rng(devices=[]):  # placeholders: draw nothing from any stream
             self.actor = StackedMLP(self.k, o, two_a, hidden, device=self.device)
             self.q = StackedMLP(2 * self.k, o + two_a // 2, 1, hidden, device=self.device)
@@ -85,9 +83,12 @@ class SeedStackedSAC:
             for mine, theirs in self._pairs(k, lone):
                 theirs.copy_(mine.reshape(theirs.shape))
             lone.log_alpha.copy_(self.log_alpha[k])
-        state = copy.deepcopy(lone.state_dict())
-        state["optimizer"]["state"] = self._moments(k, to_lone=True)
-        return state
+        state = lone.state_dict()
+        optimizer = {
+            "state": self._moments(k, to_lone=True),  # fresh tensors already
+            "param_groups": copy.deepcopy(state.pop("optimizer")["param_groups"]),
+        }
+        return {**copy.deepcopy(state), "optimizer": optimizer}
 
     def load_seed_state(self, k: int, state: dict) -> None:
         """Set seed k from a lone ``FusedSAC`` state (a checkpoint or an ``init_from``)."""

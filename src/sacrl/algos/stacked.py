@@ -46,6 +46,8 @@ class StackedMLP(nn.Module):
         *hidden, (w_out, b_out) = layers
         for w, b in hidden:
             x = torch.relu(torch.baddbmm(b, x, w.transpose(1, 2)))
+        if not torch.is_autocast_enabled(x.device.type):  # fp32: no context to enter
+            return torch.baddbmm(b_out, x, w_out.transpose(1, 2))
         with torch.autocast(x.device.type, enabled=False):
             return torch.baddbmm(b_out, x.float(), w_out.transpose(1, 2))
 
