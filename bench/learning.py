@@ -1,7 +1,8 @@
 """Learning curves on Reacher-v5: sacrl's sac, sac_v, td3 against Stable-Baselines3 SAC/TD3.
 
-Matching settings: 256-256 (TD3 400-300), batch 256, lr 3e-4 (TD3 1e-3), one update per
-frame, the same 1,000 uniform-random warm-up frames, deterministic evaluation every 5,000
+Matching settings: 256-256 (TD3 400-300), batch 256, lr 3e-4 (TD3 1e-3), one update after
+every frame (sacrl's ``frames_per_batch=1``, SB3's ``train_freq=1``), the same 1,000
+uniform-random warm-up frames, deterministic evaluation every 5,000
 frames over 10 episodes on a separate env. Each (tool, algo, seed) is one subprocess with
 one torch thread; finished curves are kept under bench/results/learning/ and skipped on the
 next call, so the grid can be filled over several sessions. ``--summary`` writes the table.
@@ -49,6 +50,10 @@ VARIANTS = {
     "td3_fpb1": ["algo=td3", "frames_per_batch=1"],
 }
 POINTS = (10_000, 25_000, 50_000)
+# The rows that issue 3's targets compare with Stable-Baselines3: the ones whose settings
+# match SB3's (an update after every frame). The plain sac/td3 rows are sacrl's default
+# collection (50 frames, then 50 updates); they stay in the table.
+MATCHING = {"sac": "sac_fpb1", "td3": "td3_fpb1"}
 
 
 def sb3_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
@@ -255,9 +260,13 @@ def mean_at(runs: list[dict], tool: str, algo: str, point: int) -> float | None:
 def verdicts(runs: list[dict]) -> list[str]:
     """Issue 3's targets, checked on the means: better than -4.5 at 50k for sac and td3,
     and no worse than Stable-Baselines3 at each point."""
-    out = ["Targets (on the means over seeds):"]
-    for algo in ("sac", "td3"):
-        ours, theirs = mean_at(runs, "sacrl", algo, 50_000), mean_at(runs, "sb3", algo, 50_000)
+    out = [
+        "Targets (on the means over seeds; sacrl's rows with SB3's settings, "
+        + ", ".join(f"{mine} for {algo}" for algo, mine in MATCHING.items())
+        + "):"
+    ]
+    for algo, mine in MATCHING.items():
+        ours, theirs = mean_at(runs, "sacrl", mine, 50_000), mean_at(runs, "sb3", algo, 50_000)
         if ours is None:
             continue
         out.append(
@@ -266,7 +275,7 @@ def verdicts(runs: list[dict]) -> list[str]:
         worse = [
             p
             for p in POINTS
-            if (mean_at(runs, "sacrl", algo, p) or -1e9) < (mean_at(runs, "sb3", algo, p) or -1e9)
+            if (mean_at(runs, "sacrl", mine, p) or -1e9) < (mean_at(runs, "sb3", algo, p) or -1e9)
         ]
         out.append(
             f"- {algo} no worse than SB3 at {', '.join(f'{p // 1000}k' for p in POINTS)}: "
@@ -276,16 +285,16 @@ def verdicts(runs: list[dict]) -> list[str]:
                 else "NOT met at " + ", ".join(f"{p // 1000}k" for p in worse)
             )
         )
-        out.append(f"  - sacrl - SB3 (Welch s.e.): {gaps(runs, algo)}")
+        out.append(f"  - sacrl - SB3 (Welch s.e.): {gaps(runs, mine, algo)}")
     return out
 
 
-def gaps(runs: list[dict], algo: str) -> str:
+def gaps(runs: list[dict], mine: str, algo: str) -> str:
     """The difference of means against SB3 at each point and its standard error, so a
     missed target can be told from noise."""
     cells = []
     for point in POINTS:
-        a = values_at([r for r in runs if r["tool"] == "sacrl" and r["algo"] == algo], point)
+        a = values_at([r for r in runs if r["tool"] == "sacrl" and r["algo"] == mine], point)
         b = values_at([r for r in runs if r["tool"] == "sb3" and r["algo"] == algo], point)
         if len(a) < 2 or len(b) < 2:
             continue
