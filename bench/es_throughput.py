@@ -3,7 +3,8 @@
 Three ways to spend the same machine, interleaved round by round, medians quoted:
 
 - ``sacrl``: whole ES generations (ask, lockstep rollouts in one worker process per core,
-  tell), the env frames they consumed per second of wall time;
+  in batches of ``algo.batch_size``'s default, tell), the env frames they consumed per
+  second of wall time;
 - ``raw``: the same MuJoCo model stepped by ``mujoco.mj_step(model, data, nstep=frame_skip)``
   (one env step of physics, no Python env code) with random controls, in one worker process
   per core;
@@ -48,6 +49,15 @@ CASES = {
 HIDDEN = (40, 40)
 
 
+def default_batch() -> int | None:
+    """``algo.batch_size`` as conf/algo/es.yaml sets it: what a user's run steps in lockstep."""
+    from omegaconf import OmegaConf
+
+    from sacrl.app import config_dir
+
+    return OmegaConf.load(Path(config_dir()) / "algo" / "es.yaml").batch_size
+
+
 def spec_for(env_cfg) -> PolicySpec:
     import sacrl.envs  # noqa: F401
 
@@ -65,7 +75,7 @@ def spec_for(env_cfg) -> PolicySpec:
 def run_sacrl(env_cfg, population, limit, seconds, workers) -> float:
     env_cfg = {**env_cfg, "max_episode_steps": limit}
     es = ES(spec_for(env_cfg), population=population, sigma=0.02, seed=0)
-    pool = make_pool(env_cfg, es.spec, "local", workers)
+    pool = make_pool(env_cfg, es.spec, "local", workers, default_batch())
     try:
         pool.evaluate(es.ask())  # warm-up: every worker builds its envs once per run
         frames, start = 0, time.perf_counter()
@@ -116,7 +126,8 @@ def run_raw(env_cfg, limit, seconds, workers) -> float:
 def record_generation(env_cfg, population, limit) -> list[tuple]:
     """The trajectories of one ES generation as sacrl rolls them out: per episode its start
     state (qpos, qvel after reset) and the controls applied, recorded by wrapping each
-    env's own reset and step."""
+    env's own reset and its step (or its class's ``step_many``, which the lockstep rollouts
+    call instead where an env has one)."""
     from sacrl.population import SliceWorker
 
     env_cfg = {**env_cfg, "max_episode_steps": limit}
@@ -124,6 +135,12 @@ def record_generation(env_cfg, population, limit) -> list[tuple]:
     worker = SliceWorker(env_cfg, es.spec, None)
     worker._envs(population)
     episodes, current = [], {}
+
+    def record(base, action):
+        current[id(base)][2].append(np.array(action, dtype=np.float64))
+
+    cls = type(worker.envs[0].unwrapped)
+    many = cls.__dict__.get("step_many")
     for env in worker.envs:
         base = env.unwrapped
 
@@ -135,12 +152,26 @@ def record_generation(env_cfg, population, limit) -> list[tuple]:
             return out
 
         def step(action, _orig=base.step, _base=base):
-            current[id(_base)][2].append(np.array(action, dtype=np.float64))
+            record(_base, action)
             return _orig(action)
 
-        base.reset, base.step = reset, step
-    worker.run(es.ask(), range(population))
-    worker.close()
+        base.reset = reset
+        if many is None:
+            base.step = step
+    if many is not None:
+
+        def step_many(envs, actions):
+            for base, action in zip(envs, actions, strict=True):
+                record(base, action)
+            return many.__func__(envs, actions)
+
+        cls.step_many = staticmethod(step_many)
+    try:
+        worker.run(es.ask(), range(population))
+    finally:
+        if many is not None:
+            cls.step_many = many
+        worker.close()
     return [(q, v, np.stack(c)) for q, v, c in episodes if c]
 
 
@@ -211,7 +242,8 @@ def table(record: dict) -> str:
         "# ES population evaluation throughput",
         "",
         f"`{record['command']}` ({time.strftime('%Y-%m-%d %H:%M')}, {record['cpus']} cores, "
-        f"{record['workers']} workers). {record['note']}",
+        f"{record['workers']} workers, lockstep batches of {record.get('batch_size')} members: "
+        f"`algo.batch_size`'s default). {record['note']}",
         "",
         "Env frames per second, medians over rounds (methods alternate within a round). "
         "`sacrl`: whole ES generations with one worker per core; `sacrl_1`: one worker; "
@@ -271,6 +303,7 @@ def main() -> None:
     record = {
         "command": "python " + shlex.join(sys.argv),
         "workers": args.workers,
+        "batch_size": default_batch(),
         "cpus": os.cpu_count(),
         "machine": platform.processor() or platform.machine(),
         "note": args.note,

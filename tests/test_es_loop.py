@@ -47,15 +47,18 @@ def _ant_es(sigma=0.5):
     return cfg, ES(spec, population=6, sigma=sigma, seed=1)
 
 
-def sequential_return(env_cfg, spec, gen, i):
-    """Member i alone through the wrapped gymnasium env: the reference for the lockstep path."""
+def sequential_return(env_cfg, spec, gen, i, infos=None):
+    """Member i alone through the wrapped gymnasium env: the reference for the lockstep path.
+    Appends each step's info to ``infos`` when given."""
     env = make_gym_env(env_cfg)
     obs, _ = env.reset(seed=gen.env_seed(i))
     layers, total, steps = spec.layers(gen.params(i)[None]), 0.0, 0
     for _ in range(env_cfg["max_episode_steps"]):
         act = spec.act(layers, normalise(obs[None], gen.obs_mean, gen.obs_std))[0]
-        obs, reward, terminated, truncated, _ = env.step(act)
+        obs, reward, terminated, truncated, info = env.step(act)
         total, steps = total + reward, steps + 1
+        if infos is not None:
+            infos.append(info)
         if terminated or truncated:
             break
     return total, steps
@@ -175,3 +178,28 @@ def test_ray_backend_gives_the_same_generations_as_local(tmp_path):
 def test_gym_registry_has_every_env_the_es_path_uses():
     for name in ("reacher", "ant", "ant_3leg", "stairs", "drake_reach"):
         assert make_cfg(f"env={name}").env.id in gym.registry
+
+
+def test_reacher_batched_steps_equal_member_by_member_rollouts():
+    """Reacher steps a whole batch in one ``step_many`` call; with a tolerance wide enough
+    that some members terminate early, every return, length and obs sum is still that of a
+    member-by-member rollout through the wrapped gymnasium env, and so are the per-episode
+    info reductions."""
+    cfg = make_cfg(*ES_TINY, "env=reacher")
+    env_cfg = dict(
+        cfg.env,
+        kwargs={"tolerance": 0.12},
+        max_episode_steps=50,
+        info_keys={"distance": "min", "reward_ctrl": "last"},
+    )
+    spec = policy_spec(make_env(cfg.env, seed=0), (8, 8), "tanh")
+    es = ES(spec, population=6, sigma=2.0, seed=4)
+    gen = es.ask()
+    full = SliceWorker(env_cfg, es.spec, batch_size=None).run(gen, range(6))
+    for i in range(6):
+        infos = []
+        ret, steps = sequential_return(env_cfg, es.spec, gen, i, infos)
+        assert full.lengths[i] == steps and full.returns[i] == pytest.approx(ret, rel=1e-12)
+        assert full.infos["distance"][i] == min(info["distance"] for info in infos)
+        assert full.infos["reward_ctrl"][i] == infos[-1]["reward_ctrl"]
+    assert full.lengths.min() < 50 == full.lengths.max()  # some ended early, some ran out

@@ -30,5 +30,7 @@ obs_norm: true           # normalise observations by running rollout statistics
 eval_every_generations: 10   # evaluate the mean policy every K generations (0 = never)
 backend: local           # local: worker processes on this machine | ray: Ray actors
 workers: null            # worker processes / Ray actors; null = one per core (<= population)
-batch_size: null         # members stepped in lockstep per worker batch; null = its whole slice
+batch_size: 64           # members stepped in lockstep per worker batch; null = its whole slice.
+                         # 64 keeps the batch's MuJoCo data in cache: Reacher 1.2x faster
+                         # than 256 at once, Ant the same (bench/results/es_throughput.md)
 ray_address: null        # backend=ray: null = start a local Ray; "auto" or host:port = a cluster

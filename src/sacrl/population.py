@@ -93,7 +93,7 @@ class SliceWorker:
         obs = np.stack(
             [env.reset(seed=gen.env_seed(i))[0] for env, i in zip(envs, members, strict=True)]
         )
-        steps = [env.unwrapped.step for env in envs]
+        step = self._stepper([env.unwrapped for env in envs])
         limit = episode_limit(envs[0], self.env_cfg)
         out = Result(np.zeros(n), np.zeros(n, np.int64), np.zeros(obs.shape), np.zeros(obs.shape))
         out.infos = {k: np.full(n, np.nan) for k in self.info_keys}
@@ -103,22 +103,47 @@ class SliceWorker:
             out.obs_sum[live] += obs[live]  # the states the policy acts on (Sec. 2.2)
             out.obs_sumsq[live] += obs[live] ** 2
             actions = spec.act(layers, normalise(obs, gen.obs_mean, gen.obs_std))
-            for b in live:
-                obs[b], reward, terminated, _, info = steps[b](actions[b])
-                out.returns[b] += reward
-                self._info(out.infos, b, info)
-                if terminated:
-                    alive[b] = False
+            step(live, actions, obs, out, alive)
             out.lengths[live] += 1
             if not alive.any():
                 break
         return out
+
+    def _stepper(self, envs: list[gym.Env]):
+        """step(live, actions, obs, out, alive): one step of the live members (unwrapped
+        envs: the time limit is counted by the caller), writing their observations, adding
+        their rewards and infos, and clearing ``alive`` where an episode terminated. An env
+        class with ``step_many`` (Reacher) steps the whole batch in one call; others step
+        member by member."""
+        many = getattr(type(envs[0]), "step_many", None)
+
+        def each(live, actions, obs, out, alive):
+            for b in live:
+                obs[b], reward, terminated, _, info = envs[b].step(actions[b])
+                out.returns[b] += reward
+                self._info(out.infos, b, info)
+                if terminated:
+                    alive[b] = False
+
+        def batched(live, actions, obs, out, alive):
+            obs[live], rewards, terminated, info = many([envs[b] for b in live], actions[live])
+            out.returns[live] += rewards
+            self._info_many(out.infos, live, info)
+            alive[live[terminated]] = False
+
+        return each if many is None else batched
 
     def _info(self, infos: dict[str, np.ndarray], b: int, info: dict) -> None:
         for key, how in self.info_keys.items():
             if key in info:
                 value = float(info[key])
                 infos[key][b] = value if how == "last" else _REDUCE[how](infos[key][b], value)
+
+    def _info_many(self, infos: dict[str, np.ndarray], live: np.ndarray, info: dict) -> None:
+        for key, how in self.info_keys.items():
+            if key in info:
+                value = info[key]
+                infos[key][live] = value if how == "last" else _REDUCE[how](infos[key][live], value)
 
     def close(self) -> None:
         for env in self.envs:

@@ -4,10 +4,11 @@ With ``tolerance`` set, an episode *terminates* (a true terminal state, so no bo
 past it) once the fingertip is within ``tolerance`` of the target. The reward is unchanged:
 ``-distance - |a|^2`` (the control penalty stays).
 
-``step`` is Reacher-v5's step written with the body indices looked up once and the
-observation filled in place: the same simulation calls, the same observation, reward and
-info (a test compares them with gymnasium's ``ReacherEnv.step`` bit for bit), at about a
-third of the Python cost. ES rollouts, whose cost is almost all env steps, gain most.
+``step_many`` is Reacher-v5's step for several envs at once, with the body indices looked up
+once and the observation and reward computed as arrays: the same simulation calls, the same
+observation, reward and info (a test compares them with gymnasium's ``ReacherEnv.step`` bit
+for bit). ``step`` is ``step_many`` on one env; ES's lockstep rollouts call it on a whole
+batch of members, whose cost is almost all env steps.
 """
 
 from __future__ import annotations
@@ -38,26 +39,47 @@ class ToleranceReacherEnv(ReacherEnv):
     def step(self, action):
         if np.shape(action) != (self.model.nu,):
             raise ValueError(f"action shape {np.shape(action)}, expected ({self.model.nu},)")
-        model, data = self.model, self.data
-        data.ctrl[:] = action
-        mujoco.mj_step(model, data, nstep=self.frame_skip)
-        mujoco.mj_rnePostConstraint(model, data)  # as gymnasium's MujocoEnv does
-        vec = data.xpos[self._fingertip] - data.xpos[self._target]
-        qpos, qvel = data.qpos, data.qvel
-        obs = np.empty(10)
-        np.cos(qpos[:2], out=obs[0:2])
-        np.sin(qpos[:2], out=obs[2:4])
-        obs[4:6] = qpos[2:]
-        obs[6:8] = qvel[:2]
-        obs[8:10] = vec[:2]
-        distance = np.sqrt(vec.dot(vec))  # what np.linalg.norm computes for a vector
-        reward_dist = -distance * self._reward_dist_weight
-        reward_ctrl = -np.square(action).sum() * self._reward_control_weight
-        info = {"reward_dist": reward_dist, "reward_ctrl": reward_ctrl, "distance": float(distance)}
+        obs, reward, terminated, info = self.step_many([self], np.asarray(action)[None])
         if self.render_mode == "human":
             self.render()
-        terminated = self.tolerance is not None and distance < self.tolerance
-        return obs, reward_dist + reward_ctrl, bool(terminated), False, info
+        info = {"reward_dist": info["reward_dist"][0], "reward_ctrl": info["reward_ctrl"][0],
+                "distance": float(info["distance"][0])}  # fmt: skip
+        return obs[0], reward[0], bool(terminated[0]), False, info
+
+    @staticmethod
+    def step_many(envs: list[ToleranceReacherEnv], actions: np.ndarray):
+        """One Reacher-v5 step of each env in ``envs`` (action ``actions[i]``): observations
+        [n, 10], rewards [n], terminated [n] and the info terms as arrays [n].
+
+        The one definition of Reacher's step: ``step`` calls it for one env, ES's lockstep
+        rollouts for many (``population.py`` uses an env's ``step_many`` where it has one).
+        The physics is one ``mj_step`` per env; the observation and reward are computed once
+        for all of them, since ES on Reacher is almost all per-step Python. The envs share
+        their settings (reward weights, tolerance): those of ``envs[0]`` apply."""
+        n, first = len(envs), envs[0]
+        qpos = np.empty((n, first.model.nq))
+        qvel = np.empty((n, first.model.nv))
+        xpos = np.empty((n, first.model.nbody, 3))
+        for i, env in enumerate(envs):  # the per-member Python is kept to the physics calls
+            model, data = env.model, env.data
+            data.ctrl[:] = actions[i]
+            mujoco.mj_step(model, data, nstep=env.frame_skip)
+            mujoco.mj_rnePostConstraint(model, data)  # as gymnasium's MujocoEnv does
+            qpos[i], qvel[i], xpos[i] = data.qpos, data.qvel, data.xpos
+        vec = xpos[:, first._fingertip] - xpos[:, first._target]
+        distance = np.sqrt(np.vecdot(vec, vec))  # bit for bit np.linalg.norm of each row
+        obs = np.empty((n, 10))
+        np.cos(qpos[:, :2], out=obs[:, 0:2])
+        np.sin(qpos[:, :2], out=obs[:, 2:4])
+        obs[:, 4:6] = qpos[:, 2:]
+        obs[:, 6:8] = qvel[:, :2]
+        obs[:, 8:10] = vec[:, :2]
+        reward_dist = -distance * first._reward_dist_weight
+        reward_ctrl = -np.square(actions).sum(-1) * first._reward_control_weight
+        tolerance = first.tolerance
+        terminated = distance < tolerance if tolerance is not None else np.zeros(n, dtype=bool)
+        info = {"reward_dist": reward_dist, "reward_ctrl": reward_ctrl, "distance": distance}
+        return obs, reward_dist + reward_ctrl, terminated, info
 
 
 if ENV_ID not in gym.registry:
