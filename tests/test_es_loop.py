@@ -203,3 +203,21 @@ def test_reacher_batched_steps_equal_member_by_member_rollouts():
         assert full.infos["distance"][i] == min(info["distance"] for info in infos)
         assert full.infos["reward_ctrl"][i] == infos[-1]["reward_ctrl"]
     assert full.lengths.min() < 50 == full.lengths.max()  # some ended early, some ran out
+
+
+def test_batched_step_only_where_it_defines_the_step_in_use():
+    from sacrl.envs.ant import AntLegsEnv
+    from sacrl.envs.reacher import ToleranceReacherEnv
+    from sacrl.population import batched_step
+
+    class OwnStep(AntLegsEnv):
+        def step(self, action):
+            return super().step(action)
+
+    class SameStep(AntLegsEnv):
+        pass
+
+    assert batched_step(ToleranceReacherEnv) is ToleranceReacherEnv.step_many
+    assert batched_step(SameStep) is AntLegsEnv.step_many
+    assert batched_step(OwnStep) is None
+    assert batched_step(gym.envs.mujoco.ant_v5.AntEnv) is None

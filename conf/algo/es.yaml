@@ -31,6 +31,6 @@ eval_every_generations: 10   # evaluate the mean policy every K generations (0 =
 backend: local           # local: worker processes on this machine | ray: Ray actors
 workers: null            # worker processes / Ray actors; null = one per core (<= population)
 batch_size: 64           # members stepped in lockstep per worker batch; null = its whole slice.
-                         # 64 keeps the batch's MuJoCo data in cache: Reacher 1.2x faster
-                         # than 256 at once, Ant the same (bench/results/es_throughput.md)
+                         # 64: Reacher measured faster than whole slices of 128-256 (perhaps
+                         # the batch's MuJoCo data stays in cache), Ant the same
 ray_address: null        # backend=ray: null = start a local Ray; "auto" or host:port = a cluster

@@ -115,7 +115,7 @@ class SliceWorker:
         their rewards and infos, and clearing ``alive`` where an episode terminated. An env
         class with ``step_many`` (Reacher) steps the whole batch in one call; others step
         member by member."""
-        many = getattr(type(envs[0]), "step_many", None)
+        many = batched_step(type(envs[0]))
 
         def each(live, actions, obs, out, alive):
             for b in live:
@@ -148,6 +148,13 @@ class SliceWorker:
     def close(self) -> None:
         for env in self.envs:
             env.close()
+
+
+def batched_step(env_cls: type):
+    """The env class's ``step_many(envs, actions)`` if the class that defines the ``step`` in
+    use defines it too, else None: a subclass that overrides ``step`` alone keeps its step."""
+    owner = next(c for c in env_cls.__mro__ if "step" in vars(c))
+    return owner.step_many if "step_many" in vars(owner) else None
 
 
 def slices(n: int, parts: int) -> list[range]:

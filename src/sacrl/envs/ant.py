@@ -115,49 +115,72 @@ class AntLegsEnv(AntEnv):
         self.set_disabled_legs(state["disabled_legs"])
 
     def step(self, action):
-        """Ant-v5's step with its lookups done once: the same simulation calls and the same
-        observation, reward, termination and info (a test compares them with gymnasium's
-        ``AntEnv.step`` bit for bit), plus ``working_legs``. ES rollouts are almost all env
-        steps, so its Python cost counts there."""
-        model, data = self.model, self.data
-        if np.shape(action) != (model.nu,):
-            raise ValueError(f"action shape {np.shape(action)}, expected ({model.nu},)")
-        body = self._main_body_id
-        xy_before = data.xpos[body, :2].copy()
-        data.ctrl[:] = action
-        mujoco.mj_step(model, data, nstep=self.frame_skip)
-        mujoco.mj_rnePostConstraint(model, data)  # as gymnasium's MujocoEnv does
-        x_velocity, y_velocity = (data.xpos[body, :2] - xy_before) / self._step_dt
-        qpos, qvel = data.qpos, data.qvel
-        contact = np.clip(data.cfrc_ext, *self._contact_force_range)
-        parts = [qpos[2:] if self._exclude_current_positions_from_observation else qpos, qvel]
-        if self._include_cfrc_ext_in_observation:
-            parts.append(contact[1:].ravel())
-        obs = np.concatenate(parts)
-        min_z, max_z = self._healthy_z_range
-        healthy = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all())
-        healthy = healthy and min_z <= qpos[2] <= max_z
-        forward_reward = x_velocity * self._forward_reward_weight
-        healthy_reward = healthy * self._healthy_reward
-        ctrl_cost = self._ctrl_cost_weight * np.sum(np.square(action))
-        contact_cost = self._contact_cost_weight * np.sum(np.square(contact))
+        """Ant-v5's step (``step_many`` on this env alone), plus ``working_legs``."""
+        if np.shape(action) != (self.model.nu,):
+            raise ValueError(f"action shape {np.shape(action)}, expected ({self.model.nu},)")
+        obs, reward, terminated, info = self.step_many([self], np.asarray(action)[None])
+        if self.render_mode == "human":
+            self.render()
+        info = {k: v[0] if k != "working_legs" else int(v[0]) for k, v in info.items()}
+        return obs[0], reward[0], bool(terminated[0]), False, info
+
+    @staticmethod
+    def step_many(envs: list[AntLegsEnv], actions: np.ndarray):
+        """One Ant-v5 step of each env in ``envs`` (action ``actions[i]``): observations,
+        rewards, terminations and the info terms as arrays with one row per env.
+
+        The one definition of this env's step: ``step`` calls it for one env, ES's lockstep
+        rollouts for many (``population.py``). Each env gets Ant-v5's simulation calls; the
+        observation, reward, health and info are computed once for the batch, with the same
+        arithmetic as gymnasium's ``AntEnv.step`` (a test compares them bit for bit). The
+        envs share their settings (reward weights, health range, observation options):
+        those of ``envs[0]`` apply; disabled legs are each env's own."""
+        n, first = len(envs), envs[0]
+        model = first.model
+        body = first._main_body_id
+        before, after = np.empty((n, 2)), np.empty((n, 2))
+        qpos, qvel = np.empty((n, model.nq)), np.empty((n, model.nv))
+        cfrc = np.empty((n, model.nbody, 6))
+        for i, env in enumerate(envs):  # the per-member Python is kept to the physics calls
+            model, data = env.model, env.data
+            before[i] = data.xpos[body, :2]
+            data.ctrl[:] = actions[i]
+            mujoco.mj_step(model, data, nstep=env.frame_skip)
+            mujoco.mj_rnePostConstraint(model, data)  # as gymnasium's MujocoEnv does
+            after[i], qpos[i], qvel[i], cfrc[i] = (
+                data.xpos[body, :2],
+                data.qpos,
+                data.qvel,
+                data.cfrc_ext,
+            )
+        velocity = (after - before) / first._step_dt
+        contact = np.clip(cfrc, *first._contact_force_range)
+        parts = [qpos[:, 2:] if first._exclude_current_positions_from_observation else qpos, qvel]
+        if first._include_cfrc_ext_in_observation:
+            parts.append(contact[:, 1:].reshape(n, -1))
+        obs = np.concatenate(parts, axis=1)
+        min_z, max_z = first._healthy_z_range
+        healthy = np.isfinite(qpos).all(1) & np.isfinite(qvel).all(1)
+        healthy &= (min_z <= qpos[:, 2]) & (qpos[:, 2] <= max_z)
+        forward_reward = velocity[:, 0] * first._forward_reward_weight
+        healthy_reward = healthy * first._healthy_reward
+        ctrl_cost = first._ctrl_cost_weight * np.square(actions).sum(-1)
+        contact_cost = first._contact_cost_weight * np.square(contact).reshape(n, -1).sum(-1)
         reward = (forward_reward + healthy_reward) - (ctrl_cost + contact_cost)
         info = {
-            "x_position": qpos[0],
-            "y_position": qpos[1],
-            "distance_from_origin": np.linalg.norm(qpos[0:2], ord=2),
-            "x_velocity": x_velocity,
-            "y_velocity": y_velocity,
+            "x_position": qpos[:, 0],
+            "y_position": qpos[:, 1],
+            "distance_from_origin": np.sqrt(np.vecdot(qpos[:, :2], qpos[:, :2])),
+            "x_velocity": velocity[:, 0],
+            "y_velocity": velocity[:, 1],
             "reward_forward": forward_reward,
             "reward_ctrl": -ctrl_cost,
             "reward_contact": -contact_cost,
             "reward_survive": healthy_reward,
-            "working_legs": self.working_legs,
+            "working_legs": np.array([env.working_legs for env in envs]),
         }
-        if self.render_mode == "human":
-            self.render()
-        terminated = (not healthy) and self._terminate_when_unhealthy
-        return obs, reward, terminated, False, info
+        terminated = ~healthy if first._terminate_when_unhealthy else np.zeros(n, dtype=bool)
+        return obs, reward, terminated, info
 
     def _get_reset_info(self) -> dict:
         return {**super()._get_reset_info(), "working_legs": self.working_legs}
