@@ -207,3 +207,31 @@ def test_fused_acting_policy_uses_the_trained_actor(env):
         after = algo.policy(td.clone())["action"]
         torch.testing.assert_close(after, algo._act(algo.actor_mlp, td["observation"]))
     assert not torch.allclose(before, after)
+
+
+def test_bf16_update_stays_close_to_fp32_and_keeps_fp32_state(env):
+    """precision=bf16 (fused): the critic and actor losses and gradients equal fp32's up to
+    bf16 rounding of the hidden layers; parameters, gradients and Adam moments stay fp32;
+    the torchrl impl refuses it, naming the key."""
+    algos = {}
+    for precision in ("fp32", "bf16"):
+        torch.manual_seed(0)
+        algos[precision] = FusedTD3(env, hidden_sizes=(64, 64), precision=precision)
+    batch = fixed_batch(env, 64)
+    out, grads = {}, {}
+    for precision, algo in algos.items():
+        torch.manual_seed(1)
+        out[precision] = algo.update(batch)  # the first update has an actor step
+        grads[precision] = (algo.flat_q.grad.clone(), algo.flat_actor.grad.clone())
+    for key in ("loss_qvalue", "loss_actor"):
+        assert out["bf16"][key].dtype == torch.float32
+        assert out["bf16"][key].item() == pytest.approx(out["fp32"][key].item(), rel=1e-2)
+    assert out["bf16"]["loss_qvalue"].item() != out["fp32"]["loss_qvalue"].item()  # bf16 ran
+    for mine, theirs in zip(grads["bf16"], grads["fp32"], strict=True):
+        assert mine.dtype == torch.float32
+        assert 0 < (mine - theirs).norm() / theirs.norm() < 0.05
+    bf16 = algos["bf16"]
+    assert bf16.flat_q.dtype == bf16.flat_actor.dtype == torch.float32
+    assert bf16.critic_optimizer.state[bf16.flat_q]["exp_avg"].dtype == torch.float32
+    with pytest.raises(ValueError, match="algo.precision"):
+        TD3(env, precision="bf16")

@@ -61,8 +61,11 @@ class TD3:
         policy_delay: int = 2,
         exploration_noise: float = 0.1,
         max_val: float = 1.0,
+        precision: str = "fp32",
         device: str | torch.device = "cpu",
     ):
+        if precision != "fp32":
+            raise ValueError(f"algo.precision={precision!r} needs algo.impl=fused")
         if int(policy_delay) < 1:
             raise ValueError(f"policy_delay must be >= 1, got {policy_delay}")
         self.device = torch.device(device)

@@ -6,7 +6,9 @@ the 1st, (d+1)-th, ... call an actor step on -Q_1(s, mu(s)) with the just-update
 then a Polyak step of the target actor and target critics. The twin critics and their
 targets are stacked (``StackedMLP``), each network's parameters live in one flat buffer
 (``flat.py``) so Adam, the gradient reset and the Polyak step are one kernel per buffer, and
-no tensordict work happens inside a step.
+no tensordict work happens inside a step. ``precision=bf16`` runs the forward passes under a
+bfloat16 autocast as ``sac_fused`` does: hidden layers in bf16, Q values, actions, weights and
+Adam in fp32.
 """
 
 from __future__ import annotations
@@ -41,11 +43,13 @@ class FusedTD3:
         policy_delay: int = 2,
         exploration_noise: float = 0.1,
         max_val: float = 1.0,
+        precision: str = "fp32",
         device: str | torch.device = "cpu",
     ):
         if int(policy_delay) < 1:
             raise ValueError(f"policy_delay must be >= 1, got {policy_delay}")
         self.device = torch.device(device)
+        self.precision = nets.update_precision(precision, self.device)
         self.gamma, self.tau, self.policy_delay = gamma, tau, int(policy_delay)
         # The acting policy (collector, evaluation) shares its MLP with the update.
         self.actor = nets.bounded_deterministic_actor(env, hidden_sizes, self.device, max_val)
@@ -78,7 +82,7 @@ class FusedTD3:
         self.last_actor_loss = torch.zeros((), device=self.device)
 
     def _act(self, mlp: torch.nn.Module, obs: torch.Tensor) -> torch.Tensor:
-        return self.act_mid + self.act_half * torch.tanh(mlp(obs))
+        return self.act_mid + self.act_half * torch.tanh(mlp(obs).float())
 
     def critic_loss(self, obs, act, reward, next_obs, terminated) -> torch.Tensor:
         """sum_i mean_b (Q_i(s, a) - y)^2, y = r + gamma (1 - d) min_i Q'_i(s', a'), with
@@ -94,23 +98,27 @@ class FusedTD3:
     def actor_loss(self, obs: torch.Tensor) -> torch.Tensor:
         """-mean Q_1(s, mu(s)), the critic's weights held fixed."""
         x = torch.cat([obs, self._act(self.actor_mlp, obs)], -1)
-        layers = self.q.layers()
-        for i, (w, b) in enumerate(layers):
-            x = F.linear(x, w[0].detach(), b[0, 0].detach())
-            if i < len(layers) - 1:
-                x = torch.relu(x)
-        return -x.squeeze(-1).mean()
+        *hidden, (w_out, b_out) = self.q.layers()
+        for w, b in hidden:
+            x = torch.relu(F.linear(x, w[0].detach(), b[0, 0].detach()))
+        w_out, b_out = w_out[0].detach(), b_out[0, 0].detach()
+        if not torch.is_autocast_enabled(x.device.type):  # fp32: no context to enter
+            return -F.linear(x, w_out, b_out).squeeze(-1).mean()
+        with torch.autocast(x.device.type, enabled=False):  # Q_1 in fp32, as in the critics
+            return -F.linear(x.float(), w_out, b_out).squeeze(-1).mean()
 
     def update(self, batch: TensorDictBase) -> TensorDictBase:
         """A critic step; every ``policy_delay``-th call also an actor step and a Polyak step
         of every target. ``loss_actor`` repeats the latest actor loss between actor steps."""
         obs, act, reward, next_obs, terminated = unpack(batch, self.device)
-        loss_q = self.critic_loss(obs, act, reward, next_obs, terminated)
+        with self.precision:
+            loss_q = self.critic_loss(obs, act, reward, next_obs, terminated)
         self.flat_q.grad.zero_()
         loss_q.backward()
         self.critic_optimizer.step()
         if self.updates % self.policy_delay == 0:
-            loss_actor = self.actor_loss(obs)
+            with self.precision:
+                loss_actor = self.actor_loss(obs)
             self.flat_actor.grad.zero_()
             loss_actor.backward()
             self.actor_optimizer.step()
