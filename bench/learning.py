@@ -34,6 +34,7 @@ FRAMES, EVERY, EPISODES, WARMUP = 50_000, 5_000, 10, 1_000
 RUNS = [
     ("sacrl", "sac"),
     ("sacrl", "sac_v"),
+    ("sacrl", "sac_v_rs5"),
     ("sacrl", "td3"),
     ("sacrl", "sac_bf16"),
     ("sacrl", "sac_fpb1"),
@@ -48,6 +49,9 @@ VARIANTS = {
     "sac_bf16": ["algo=sac", "algo.precision=bf16"],
     "sac_fpb1": ["algo=sac", "frames_per_batch=1"],
     "td3_fpb1": ["algo=td3", "frames_per_batch=1"],
+    # Report 000's preset (+experiment=reacher_sac_v) scales rewards by 5 (alpha 1/5 in
+    # effect); the plain sac_v row runs the algo's default, reward_scale 1 (alpha 1).
+    "sac_v_rs5": ["algo=sac_v", "algo.reward_scale=5"],
 }
 POINTS = (10_000, 25_000, 50_000)
 # The rows that issue 3's targets compare with Stable-Baselines3: the ones whose settings
