@@ -1,4 +1,4 @@
-"""seeds_per_process=K (issue 8): K SAC seeds in one process, one stacked update."""
+"""seeds_per_process=K (issue 8): K SAC or TD3 seeds in one process, one stacked update."""
 
 from __future__ import annotations
 
@@ -12,6 +12,8 @@ from tensordict import TensorDict
 from sacrl import checkpoint as ckpt
 from sacrl.algos.sac_fused import KEYS, FusedSAC
 from sacrl.algos.sac_seeds import SeedStackedSAC
+from sacrl.algos.td3_fused import FusedTD3
+from sacrl.algos.td3_seeds import SeedStackedTD3
 from sacrl.app import config_dir
 from sacrl.envs import make_env
 from sacrl.errors import ConfigError
@@ -24,19 +26,23 @@ from tests.test_run import flat_params, rows
 GROUP = ["seeds_per_process=2", "total_frames=400", "eval_every=200", "ckpt_every=200"]
 
 
-def test_a_seed_does_not_depend_on_the_seeds_beside_it(tmp_path):
+ALGOS = pytest.mark.parametrize("algo", ["algo=sac", "algo=td3"])
+
+
+@ALGOS
+def test_a_seed_does_not_depend_on_the_seeds_beside_it(tmp_path, algo):
     """Seed 1 beside seed 0 (first of its group) and beside seed 2 (second of its group):
     the same metrics and the same final state, bit for bit; and what a lone run of seed 1
     gives, up to float rounding of the stacked reductions."""
-    train(make_cfg(*GROUP, "seed=0"), tmp_path / "a")
-    train(make_cfg(*GROUP, "seed=1"), tmp_path / "b")
+    train(make_cfg(algo, *GROUP, "seed=0"), tmp_path / "a")
+    train(make_cfg(algo, *GROUP, "seed=1"), tmp_path / "b")
     beside_0, beside_2 = tmp_path / "a" / "seed1", tmp_path / "b" / "seed1"
     assert rows(beside_0) == rows(beside_2)
     assert torch.equal(flat_params(beside_0), flat_params(beside_2))
     assert rows(tmp_path / "a" / "seed0") != rows(beside_0)  # the seeds do differ
 
     lone = tmp_path / "lone"
-    train(make_cfg(*GROUP[1:], "seed=1"), lone)
+    train(make_cfg(algo, *GROUP[1:], "seed=1"), lone)
     assert [r["frames"] for r in rows(lone)] == [r["frames"] for r in rows(beside_0)]
     torch.testing.assert_close(flat_params(beside_0), flat_params(lone), atol=1e-5, rtol=1e-4)
     evals = [
@@ -74,10 +80,11 @@ def test_each_seed_writes_a_run_folder_like_a_lone_run(tmp_path):
     assert int(rows(folder)[-1]["frames"]) == 500
 
 
-def test_group_resume_continues_exactly(tmp_path):
+@ALGOS
+def test_group_resume_continues_exactly(tmp_path, algo):
     """A group stopped at 210 frames (mid-episode: Reacher episodes are 50 frames long)
     and resumed to 420 equals one group run straight to 420, for every seed."""
-    common = [*GROUP[:1], "frames_per_batch=30", "eval_every=210", "ckpt_every=210"]
+    common = [algo, *GROUP[:1], "frames_per_batch=30", "eval_every=210", "ckpt_every=210"]
     whole, split = tmp_path / "whole", tmp_path / "split"
     train(make_cfg(*common, "total_frames=420"), whole)
     train(make_cfg(*common, "total_frames=210"), split)
@@ -127,6 +134,45 @@ def test_stacked_update_equals_each_seeds_own_update(batch):
                     )
 
 
+def test_stacked_td3_update_equals_each_seeds_own_update():
+    """Three lone FusedTD3s and the group made from them, three updates (policy_delay 2:
+    actor and target steps on the first and the third) on each seed's own batch with the
+    same smoothing noise: the same losses, parameters, targets, Adam moments and counter."""
+    env = make_env(OmegaConf.load(config_dir() + "/env/reacher.yaml"), seed=0)
+    lones = []
+    for seed in range(3):
+        torch.manual_seed(seed)
+        lones.append(FusedTD3(env, hidden_sizes=(16, 16)))
+    torch.manual_seed(99)
+    group = SeedStackedTD3(FusedTD3(env, hidden_sizes=(16, 16)), 3)
+    for k, lone in enumerate(lones):
+        group.load_seed_state(k, lone.state_dict())
+    for step in range(3):
+        batches = [_batch(33, seed=10 * step + k) for k in range(3)]
+        noise, expected = [], []
+        for k, (lone, b) in enumerate(zip(lones, batches, strict=True)):
+            torch.manual_seed(1000 + 10 * step + k)  # the noise a lone update draws ...
+            expected.append(lone.update(b))
+            torch.manual_seed(1000 + 10 * step + k)  # ... drawn again for the group
+            noise.append(group.draw_noise(1, 33)[0])
+        out = group.update(batches, torch.stack(noise))
+        for k, lone in enumerate(lones):
+            for key, value in zip(SeedStackedTD3.keys, out[k], strict=True):
+                torch.testing.assert_close(value, expected[k][key], rtol=1e-5, atol=1e-6)
+            mine, theirs = group.seed_state(k), lone.state_dict()
+            assert mine["updates"] == theirs["updates"] == step + 1
+            for net in ("actor", "actor_target", "q", "q_target"):
+                for name, value in theirs[net].items():
+                    torch.testing.assert_close(mine[net][name], value, rtol=1e-5, atol=1e-6)
+            for opt in ("actor_optimizer", "critic_optimizer"):
+                for i, moments in theirs[opt]["state"].items():
+                    for m in ("step", "exp_avg", "exp_avg_sq"):
+                        torch.testing.assert_close(
+                            mine[opt]["state"][i][m], moments[m], rtol=1e-5, atol=1e-7
+                        )
+    assert not torch.equal(group.flat_actor_target, group.flat_actor)  # targets lag
+
+
 def _batch(n: int, seed: int) -> TensorDict:
     g = torch.Generator().manual_seed(seed)
     return TensorDict(
@@ -147,7 +193,8 @@ def _batch(n: int, seed: int) -> TensorDict:
     "overrides,words",
     [
         (["seeds_per_process=0"], "seeds_per_process=0"),
-        (["seeds_per_process=2", "algo=td3"], "seeds_per_process=2"),
+        (["seeds_per_process=2", "algo=sac_v"], "seeds_per_process=2"),
+        (["seeds_per_process=2", "algo=td3", "algo.impl=torchrl"], "'td3', impl='torchrl'"),
         (["seeds_per_process=2", "algo.impl=torchrl"], "impl='torchrl'"),
     ],
 )

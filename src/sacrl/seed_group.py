@@ -3,8 +3,8 @@
 Each seed is an ordinary off-policy run (``OffPolicyLoop``) with its own envs, collector,
 replay buffer, evaluation, metrics file, checkpoints and RNG stream, in its own run folder
 ``seed<s>/`` under this run's folder. Only the gradient step is shared: the K seeds' SAC
-updates are one stacked update (``algos/sac_seeds.py``), so small networks keep the
-hardware busy. A seed's folder is what a lone run with that seed would write (its
+or TD3 updates are one stacked update (``algos/sac_seeds.py``, ``algos/td3_seeds.py``), so
+small networks keep the hardware busy. A seed's folder is what a lone run with that seed would write (its
 ``config.yaml`` says ``seed: s``, ``seeds_per_process: 1``): reports group it like any run,
 ``sacrl.evaluate`` reads it, and it resumes alone too.
 
@@ -31,8 +31,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from sacrl import checkpoint as ckpt
 from sacrl import status as run_status
-from sacrl.algos.sac_fused import KEYS
-from sacrl.algos.sac_seeds import SeedStackedSAC, SeedView
+from sacrl.algos.seed_stack import SeedStack, SeedView
 from sacrl.run import make_algo, prepare_run, set_threads, start_loop
 from sacrl.validate import validate
 
@@ -91,7 +90,7 @@ class SeedGroupLoop:
     take their updates together, then each runs its own hooks (logs, evaluation,
     checkpoints)."""
 
-    def __init__(self, group: SeedStackedSAC, loops: list, streams: list[SeedStream], dirs):
+    def __init__(self, group: SeedStack, loops: list, streams: list[SeedStream], dirs):
         self.group, self.loops, self.streams, self.dirs = group, loops, streams, dirs
         self.stop_requested = lambda: False
 
@@ -137,11 +136,11 @@ class SeedGroupLoop:
             with stream.active():
                 batches.append(loop.sample(n))
                 noise.append(self.group.draw_noise(n, loop.s.batch_size))
-        noise = torch.stack(noise, 1)  # [n, K, 2, B, act]
+        noise = torch.stack(noise, 1)  # [n, K, ...]: each update's noise of every seed
         for i in range(n):
             out = self.group.update([b[i] for b in batches], noise[i])  # stays on its device
             for loop, values in zip(self.loops, out, strict=True):
-                loop.acc.add_update(dict(zip(KEYS, values, strict=True)))
+                loop.acc.add_update(dict(zip(self.group.keys, values, strict=True)))
         for loop in self.loops:
             loop.counters.updates += n
 
@@ -194,16 +193,30 @@ def opened_group(cfg: DictConfig, run_dir: str | Path) -> Iterator[SeedGroupLoop
 
 
 def _seed_factory(cfg: DictConfig, k: int, size: int, holder: dict):
-    """``build_loop``'s algorithm for seed k: a lone ``FusedSAC`` built from the seed's
-    stream (so it starts where a lone run of that seed starts), loaded into the group."""
+    """``build_loop``'s algorithm for seed k: a lone algorithm (``FusedSAC``, ``FusedTD3``)
+    built from the seed's stream (so it starts where a lone run of that seed starts), loaded
+    into the group."""
 
     def make(env, device):
         lone = make_algo(cfg)(env, device=device)
         if "group" not in holder:
             with torch.random.fork_rng(devices=[]):  # the shape template draws from no stream
-                holder["group"] = SeedStackedSAC(make_algo(cfg)(env, device=device), size)
+                holder["group"] = stacked(make_algo(cfg)(env, device=device), size)
         group = holder["group"]
         group.load_seed_state(k, lone.state_dict())
         return SeedView(group, k, env)
 
     return make
+
+
+def stacked(lone, k: int) -> SeedStack:
+    """The K-seed stacked counterpart of the lone algorithm ``lone`` (its template)."""
+    from sacrl.algos.sac_fused import FusedSAC
+    from sacrl.algos.sac_seeds import SeedStackedSAC
+    from sacrl.algos.td3_fused import FusedTD3
+    from sacrl.algos.td3_seeds import SeedStackedTD3
+
+    for lone_cls, stack_cls in ((FusedSAC, SeedStackedSAC), (FusedTD3, SeedStackedTD3)):
+        if isinstance(lone, lone_cls):
+            return stack_cls(lone, k)
+    raise TypeError(f"no stacked update for {type(lone).__name__} (seeds_per_process)")

@@ -171,18 +171,20 @@ def validate(cfg: DictConfig) -> None:
 
 
 def validate_seed_group(cfg: DictConfig) -> None:
-    """``seeds_per_process=K`` (issue 8): K seeds in one process, for SAC's fused update."""
+    """``seeds_per_process=K`` (issue 8): K seeds in one process, for the fused SAC and TD3
+    updates."""
     k = cfg.get("seeds_per_process", 1)
     _check(_positive_int(k), "seeds_per_process", k, "it must be an integer >= 1")
     if k == 1:
         return
     target = str(cfg.algo.get("_target_", ""))
-    sac = target.endswith("sac.make_sac") and cfg.algo.get("impl", "fused") == "fused"
+    stackable = target.endswith(("sac.make_sac", "td3.make_td3"))
     _check(
-        sac,
+        stackable and cfg.algo.get("impl", "fused") == "fused",
         "seeds_per_process",
         k,
-        "several seeds in one process are built for algo=sac with algo.impl=fused only "
+        "several seeds in one process are built for algo=sac and algo=td3 with "
+        "algo.impl=fused only "
         f"(this run's algo is {target.split('.')[-2] if '.' in target else target!r}, "
         f"impl={cfg.algo.get('impl')!r}); use 1, or a multirun over seed=",
     )

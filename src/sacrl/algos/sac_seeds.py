@@ -7,14 +7,13 @@ and targets are exactly what its own losses give, whatever the other seeds hold.
 draws no random numbers: each seed's noise comes in from outside, drawn from that seed's
 own RNG stream (``seed_group.py``).
 
-Each seed's state converts to and from a lone ``FusedSAC``'s state (``seed_state`` /
-``load_seed_state``), so a seed's checkpoint is an ordinary one: it resumes alone, loads in
-``sacrl.evaluate``, and serves as ``init_from``.
+Each seed's state converts to and from a lone ``FusedSAC``'s state (``seed_stack.py``), so
+a seed's checkpoint is an ordinary one: it resumes alone, loads in ``sacrl.evaluate``, and
+serves as ``init_from``.
 """
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 
 import torch
@@ -23,25 +22,27 @@ from torch import nn
 from sacrl.algos import nets
 from sacrl.algos.flat import flatten_
 from sacrl.algos.sac_fused import KEYS, FusedSAC, squash, unpack
+from sacrl.algos.seed_stack import SeedStack, StackMember, linear_pairs, linears, twin_pairs
 from sacrl.algos.stacked import StackedMLP
 
 
-class SeedStackedSAC:
+class SeedStackedSAC(SeedStack):
     """SAC for ``k`` seeds with the settings and shapes of the lone ``FusedSAC``
     ``template``; each seed's start is set with ``load_seed_state`` (the group owns
     ``template`` from then on: every state conversion goes through it)."""
 
+    keys = KEYS
+
     def __init__(self, template: FusedSAC, k: int):
+        super().__init__(template, k)
         lone = template
-        self.k = k
-        self.device = lone.device
         self.gamma, self.tau = lone.gamma, lone.tau
         self.low, self.high = lone.low, lone.high
         self.target_entropy = lone.target_entropy
         self.learn_alpha = lone.log_alpha.requires_grad
-        linears = _linears(lone.actor_net)
-        hidden = [lin.out_features for lin in linears[:-1]]
-        o, two_a = linears[0].in_features, linears[-1].out_features
+        layers = linears(lone.actor_net)
+        hidden = [lin.out_features for lin in layers[:-1]]
+        o, two_a = layers[0].in_features, layers[-1].out_features
         with torch.random.fork_rng(devices=[]):  # placeholders: draw nothing from any stream
             self.actor = StackedMLP(self.k, o, two_a, hidden, device=self.device)
             self.q = StackedMLP(2 * self.k, o + two_a // 2, 1, hidden, device=self.device)
@@ -60,103 +61,25 @@ class SeedStackedSAC:
             groups.append({"params": [self.log_alpha], **_lr(lone, 2)})
         self.grads = [g["params"][0].grad for g in groups]
         self.optimizer = torch.optim.Adam(groups, fused=True)
-        self.template = lone  # the lone layout every seed's state converts to
 
     # -- the networks of one seed, as views into the stacks -----------------------------
     def _pairs(self, k: int, lone: FusedSAC) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        """(stacked slice of seed k, the lone parameter it corresponds to), every network."""
-        pairs = []
-        for j, lin in enumerate(_linears(lone.actor_net)):
-            pairs += [
-                (self.actor.weights[j][k], lin.weight),
-                (self.actor.biases[j][k, 0], lin.bias),
-            ]
-        for stack, mine in ((self.q, lone.q), (self.q_target, lone.q_target)):
-            for group, own in ((stack.weights, mine.weights), (stack.biases, mine.biases)):
-                pairs += [(g[2 * k : 2 * k + 2], p) for g, p in zip(group, own, strict=True)]
-        return pairs
+        return [
+            *linear_pairs(self.actor, lone.actor_net, k),
+            *twin_pairs(self.q, lone.q, k),
+            *twin_pairs(self.q_target, lone.q_target, k),
+            (self.log_alpha[k], lone.log_alpha),
+        ]
 
-    def seed_state(self, k: int) -> dict:
-        """Seed k's state in a lone ``FusedSAC``'s format (fresh tensors)."""
-        lone = self.template
-        with torch.no_grad():
-            for mine, theirs in self._pairs(k, lone):
-                theirs.copy_(mine.reshape(theirs.shape))
-            lone.log_alpha.copy_(self.log_alpha[k])
-        state = lone.state_dict()
-        optimizer = {
-            "state": self._moments(k, to_lone=True),  # fresh tensors already
-            "param_groups": copy.deepcopy(state.pop("optimizer")["param_groups"]),
-        }
-        return {**copy.deepcopy(state), "optimizer": optimizer}
-
-    def load_seed_state(self, k: int, state: dict) -> None:
-        """Set seed k from a lone ``FusedSAC`` state (a checkpoint or an ``init_from``)."""
-        lone = self.template
-        lone.load_state_dict(state)
-        with torch.no_grad():
-            for mine, theirs in self._pairs(k, lone):
-                mine.copy_(theirs.reshape(mine.shape))
-            self.log_alpha[k] = lone.log_alpha
-        self._moments(k, to_lone=False)
-
-    def _moments(self, k: int, to_lone: bool) -> dict:
-        """Adam's moments of seed k, copied out to (or in from) the template's optimiser.
-
-        The lone and the group optimisers list their flat buffers in the same order, and
-        each buffer's moments are laid out like the buffer itself, so seed k's part of a
-        moment is found through the same views as its parameters."""
-        lone_opt, out = self.template.optimizer, {}
-        lone_params = [g["params"][0] for g in lone_opt.param_groups]
-        group_params = [g["params"][0] for g in self.optimizer.param_groups]
-        for index, (lp, gp) in enumerate(zip(lone_params, group_params, strict=True)):
-            src = self.optimizer.state.get(gp) if to_lone else lone_opt.state.get(lp)
-            if not src:
-                continue
-            if to_lone:
-                out[index] = {
-                    "step": src["step"].clone(),
-                    **{m: self._moment_slice(k, lp, gp, src[m]) for m in ("exp_avg", "exp_avg_sq")},
-                }
-                continue
-            dst = self.optimizer.state[gp]
-            if not dst:  # the group has not stepped yet: moments start at zero
-                dst.update(
-                    step=src["step"].clone(),
-                    exp_avg=torch.zeros_like(gp),
-                    exp_avg_sq=torch.zeros_like(gp),
-                )
-            elif not torch.equal(dst["step"], src["step"]):
-                raise ValueError(f"seed {k}'s optimiser is at another step than its group's")
-            for m in ("exp_avg", "exp_avg_sq"):
-                self._moment_slice(k, lp, gp, dst[m], source=src[m])
-        return out
-
-    def _moment_slice(self, k, lone_flat, group_flat, group_moment, source=None):
-        """Seed k's part of ``group_moment`` (laid out like ``group_flat``) in the lone layout
-        of ``lone_flat``; with ``source`` (lone layout), write it into the group's instead."""
-        if group_flat is self.log_alpha:
-            if source is not None:
-                group_moment[k] = source
-            return group_moment[k].clone()
-        pieces = []
-        offset = 0
-        for mine, theirs in self._pairs(k, self.template):
-            if not _is_view_of(theirs, lone_flat):
-                continue
-            view = _mirror(group_moment, mine, group_flat)
-            n = theirs.numel()
-            if source is not None:
-                view.copy_(source[offset : offset + n].view(view.shape))
-            pieces.append(view.reshape(-1))
-            offset += n
-        return torch.cat(pieces).clone()
+    def _optimizers(self) -> dict:
+        return {"optimizer": (self.template.optimizer, self.optimizer)}
 
     # -- acting --------------------------------------------------------------------------
     def seed_policy(self, k: int, env):
         """The collector's policy for seed k: its own actor, exploring with the global RNG
         (which ``seed_group`` swaps to seed k's stream around seed k's collection)."""
-        return nets.squashed_gaussian_policy(SeedActor(self.actor, k), env, self.device)
+        actor = nn.Sequential(StackMember(self.actor, k), nets.ClampedGaussianHead())
+        return nets.squashed_gaussian_policy(actor, env, self.device)
 
     # -- the update ----------------------------------------------------------------------
     def draw_noise(self, updates: int, batch_size: int) -> torch.Tensor:
@@ -215,55 +138,5 @@ class SeedStackedSAC:
         return torch.stack([out[key].detach() for key in KEYS], -1)
 
 
-class SeedActor(nn.Module):
-    """obs -> (loc, scale) of one member of a stacked actor (a view: it follows training)."""
-
-    def __init__(self, stack: StackedMLP, k: int):
-        super().__init__()
-        self.stack, self.k = stack, k
-        self.head = nets.ClampedGaussianHead()
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        layers = [(w[self.k], b[self.k, 0]) for w, b in self.stack.layers()]
-        x = obs
-        for i, (w, b) in enumerate(layers):
-            x = torch.nn.functional.linear(x, w, b)
-            if i < len(layers) - 1:
-                x = torch.relu(x)
-        return self.head(x)
-
-
-class SeedView:
-    """What one seed's loop sees of the group: its policy and its state; updates go through
-    the group (``seed_group.SeedGroupLoop``), never one seed alone."""
-
-    def __init__(self, group: SeedStackedSAC, k: int, env):
-        self.group, self.k = group, k
-        self.policy = group.seed_policy(k, env)
-
-    def update(self, batch):
-        raise RuntimeError("a seed of a group is updated with its group (SeedGroupLoop)")
-
-    def state_dict(self) -> dict:
-        return self.group.seed_state(self.k)
-
-    def load_state_dict(self, state: dict) -> None:
-        self.group.load_seed_state(self.k, state)
-
-
-def _linears(net: nn.Module) -> list[nn.Linear]:
-    return [m for m in net.modules() if isinstance(m, nn.Linear)]
-
-
 def _lr(lone: FusedSAC, index: int) -> dict:
     return {"lr": lone.optimizer.param_groups[index]["lr"]}
-
-
-def _is_view_of(t: torch.Tensor, flat: torch.Tensor) -> bool:
-    start = flat.data_ptr()
-    return start <= t.data_ptr() < start + flat.numel() * flat.element_size()
-
-
-def _mirror(buffer: torch.Tensor, t: torch.Tensor, flat: torch.Tensor) -> torch.Tensor:
-    """The view of ``buffer`` (laid out like ``flat``) at the place ``t`` takes in ``flat``."""
-    return buffer.as_strided(t.shape, t.stride(), t.storage_offset() - flat.storage_offset())

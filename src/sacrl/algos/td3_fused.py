@@ -51,6 +51,7 @@ class FusedTD3:
         self.device = torch.device(device)
         self.precision = nets.update_precision(precision, self.device)
         self.gamma, self.tau, self.policy_delay = gamma, tau, int(policy_delay)
+        self.exploration_noise, self.max_val = exploration_noise, max_val
         # The acting policy (collector, evaluation) shares its MLP with the update.
         self.actor = nets.bounded_deterministic_actor(env, hidden_sizes, self.device, max_val)
         self.actor_mlp = self.actor[0].module
