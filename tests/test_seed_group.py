@@ -55,13 +55,14 @@ def test_a_seed_does_not_depend_on_the_seeds_beside_it(tmp_path, algo):
         assert mine == pytest.approx(alone, rel=1e-3)
 
 
-def test_each_seed_writes_a_run_folder_like_a_lone_run(tmp_path):
-    summary = train(make_cfg(*GROUP, "seed=3"), tmp_path / "g")
+@ALGOS
+def test_each_seed_writes_a_run_folder_like_a_lone_run(tmp_path, algo):
+    summary = train(make_cfg(algo, *GROUP, "seed=3"), tmp_path / "g")
     assert summary["status"] == "done" and summary["frames"] == 400
     root = tmp_path / "g"
     assert json.loads((root / "seed_group.json").read_text())["seeds"] == [3, 4]
     lone = tmp_path / "lone"
-    train(make_cfg(*GROUP[1:], "seed=3"), lone)
+    train(make_cfg(algo, *GROUP[1:], "seed=3"), lone)
     for seed in (3, 4):
         folder = root / f"seed{seed}"
         saved = OmegaConf.load(folder / "config.yaml")
