@@ -1,4 +1,4 @@
-"""K SAC seeds in one process (``seeds_per_process=K``) against K separate processes.
+"""K SAC (or TD3) seeds in one process (``seeds_per_process=K``) against K separate processes.
 
 The same seed grid two ways on the same cores: one ``python -m sacrl seeds_per_process=K``
 with all the machine's threads, and K ``python -m sacrl seed=i`` started together, each
@@ -30,10 +30,10 @@ from pathlib import Path
 RESULTS = Path(__file__).parent / "results"
 
 
-def overrides(env: str, warmup: int, frames: int, threads: int) -> list[str]:
+def overrides(algo: str, env: str, warmup: int, frames: int, threads: int) -> list[str]:
     total = warmup + frames
     return [
-        "algo=sac",
+        f"algo={algo}",
         f"env={env}",
         f"threads={threads}",
         "progress=false",
@@ -79,7 +79,7 @@ def launch(args_list: list[list[str]]) -> float:
 
 def one_process(env: str, k: int, args) -> dict:
     with tempfile.TemporaryDirectory() as d:
-        base = overrides(env, args.warmup, args.frames, args.cores)
+        base = overrides(args.algo, env, args.warmup, args.frames, args.cores)
         run = [*base, f"seeds_per_process={k}", f"hydra.run.dir={d}"]
         wall = launch([run])
         folders = [Path(d) / f"seed{s}" for s in range(k)] if k > 1 else [Path(d)]
@@ -91,7 +91,7 @@ def one_process(env: str, k: int, args) -> dict:
 def separate(env: str, k: int, args) -> dict:
     threads = max(1, args.cores // k)
     with tempfile.TemporaryDirectory() as d:
-        base = overrides(env, args.warmup, args.frames, threads)
+        base = overrides(args.algo, env, args.warmup, args.frames, threads)
         runs = [[*base, f"seed={s}", f"hydra.run.dir={d}/{s}"] for s in range(k)]
         wall = launch(runs)
         rates = [learning_rate(Path(d) / str(s), args.warmup) for s in range(k)]
@@ -106,6 +106,7 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=1000, help="frames after the warm-up")
     p.add_argument("--repeats", type=int, default=1)
     p.add_argument("--cores", type=int, default=len(os.sched_getaffinity(0)))
+    p.add_argument("--algo", choices=["sac", "td3"], default="sac")
     p.add_argument("--name", default="seeds_per_process")
     args = p.parse_args()
     table = []
@@ -134,9 +135,10 @@ def write(table: list[dict], args) -> None:
         f"python bench/seeds_per_process.py --envs {' '.join(args.envs)} --ks "
         f"{' '.join(map(str, args.ks))} --warmup {args.warmup} --frames {args.frames} "
         f"--repeats {args.repeats}"
+        + (f" --algo {args.algo} --name {args.name}" if args.algo != "sac" else "")
     )
     lines = [
-        "# K SAC seeds in one process against K separate processes",
+        f"# K {args.algo.upper()} seeds in one process against K separate processes",
         "",
         f"`{cmd}` on {args.cores} cores; medians of {args.repeats} run(s) per cell.",
         "",
