@@ -290,7 +290,33 @@ def verdicts(runs: list[dict]) -> list[str]:
             )
         )
         out.append(f"  - sacrl - SB3 (Welch s.e.): {gaps(runs, mine, algo)}")
+        out.append(f"  - paired by seed, mean of (sacrl - SB3) (s.e.): {paired(runs, mine, algo)}")
     return out
+
+
+def paired(runs: list[dict], mine: str, algo: str) -> str:
+    """The mean over seeds of each seed's sacrl - SB3 difference, and its standard error:
+    seeds both tools ran, compared seed by seed (a seed's env draws, the same for both
+    tools, move both: seed 2 is easy for every tool)."""
+
+    def by_seed(tool: str, label: str) -> dict[int, dict]:
+        return {
+            r["seed"]: dict(map(tuple, r["curve"]))
+            for r in runs
+            if r["tool"] == tool and r["algo"] == label
+        }
+
+    ours, theirs = by_seed("sacrl", mine), by_seed("sb3", algo)
+    seeds = sorted(set(ours) & set(theirs))
+    cells = []
+    for point in POINTS:
+        diffs = [ours[s][point] - theirs[s][point] for s in seeds
+                 if point in ours[s] and point in theirs[s]]  # fmt: skip
+        if len(diffs) < 2:
+            continue
+        se = statistics.stdev(diffs) / len(diffs) ** 0.5
+        cells.append(f"{point // 1000}k {statistics.mean(diffs):+.2f} ({se:.2f})")
+    return f"seeds {seeds}: " + ", ".join(cells)
 
 
 def gaps(runs: list[dict], mine: str, algo: str) -> str:
