@@ -4,9 +4,9 @@ Each seed is an ordinary off-policy run (``OffPolicyLoop``) with its own envs, c
 replay buffer, evaluation, metrics file, checkpoints and RNG stream, in its own run folder
 ``seed<s>/`` under this run's folder. Only the gradient step is shared: the K seeds' SAC
 or TD3 updates are one stacked update (``algos/sac_seeds.py``, ``algos/td3_seeds.py``), so
-small networks keep the hardware busy. A seed's folder is what a lone run with that seed would write (its
-``config.yaml`` says ``seed: s``, ``seeds_per_process: 1``): reports group it like any run,
-``sacrl.evaluate`` reads it, and it resumes alone too.
+small networks keep the hardware busy. A seed's folder is what a lone run with that seed
+would write (its ``config.yaml`` says ``seed: s``, ``seeds_per_process: 1``): reports group
+it like any run, ``sacrl.evaluate`` reads it, and it resumes alone too.
 
 RNG: every draw a seed makes (network initialisation, random warm-up actions, exploration
 noise, replay sampling, the update's noise) comes from that seed's own stream. Streams are
