@@ -108,7 +108,7 @@ class SeedStack:
     def _moment_slice(self, k, lone_flat, group_flat, group_moment, source=None):
         """Seed k's part of ``group_moment`` (laid out like ``group_flat``) in the layout of
         ``lone_flat``; with ``source`` (lone layout), write it into the group's instead."""
-        out = torch.empty_like(lone_flat).reshape(-1)
+        out = torch.zeros_like(lone_flat).reshape(-1)
         source = source.reshape(-1) if source is not None else None
         for mine, theirs in self._pairs(k, self.template):
             if not _is_view_of(theirs, lone_flat):
