@@ -100,15 +100,7 @@ def test_stacked_update_equals_each_seeds_own_update(batch):
     """Three lone FusedSACs (different weights) and the group made from them, one update on
     each seed's own batch with the same noise: the same losses, parameters and Adam moments
     (twice, so the second update starts from moments the group converted)."""
-    env = make_env(OmegaConf.load(config_dir() + "/env/reacher.yaml"), seed=0)
-    lones = []
-    for seed in range(3):
-        torch.manual_seed(seed)
-        lones.append(FusedSAC(env, hidden_sizes=(16, 16)))
-    torch.manual_seed(99)
-    group = SeedStackedSAC(FusedSAC(env, hidden_sizes=(16, 16)), 3)
-    for k, lone in enumerate(lones):
-        group.load_seed_state(k, lone.state_dict())
+    lones, group = lones_and_group(FusedSAC, SeedStackedSAC)
     for step in range(2):
         batches = [_batch(batch, seed=10 * step + k) for k in range(3)]
         noise = []
@@ -139,15 +131,7 @@ def test_stacked_td3_update_equals_each_seeds_own_update():
     """Three lone FusedTD3s and the group made from them, three updates (policy_delay 2:
     actor and target steps on the first and the third) on each seed's own batch with the
     same smoothing noise: the same losses, parameters, targets, Adam moments and counter."""
-    env = make_env(OmegaConf.load(config_dir() + "/env/reacher.yaml"), seed=0)
-    lones = []
-    for seed in range(3):
-        torch.manual_seed(seed)
-        lones.append(FusedTD3(env, hidden_sizes=(16, 16)))
-    torch.manual_seed(99)
-    group = SeedStackedTD3(FusedTD3(env, hidden_sizes=(16, 16)), 3)
-    for k, lone in enumerate(lones):
-        group.load_seed_state(k, lone.state_dict())
+    lones, group = lones_and_group(FusedTD3, SeedStackedTD3)
     for step in range(3):
         batches = [_batch(33, seed=10 * step + k) for k in range(3)]
         noise, expected = [], []
@@ -172,6 +156,20 @@ def test_stacked_td3_update_equals_each_seeds_own_update():
                             mine[opt]["state"][i][m], moments[m], rtol=1e-5, atol=1e-7
                         )
     assert not torch.equal(group.flat_actor_target, group.flat_actor)  # targets lag
+
+
+def lones_and_group(lone_cls, stack_cls, k: int = 3):
+    """k lone algorithms on Reacher with different weights, and the group loaded from them."""
+    env = make_env(OmegaConf.load(config_dir() + "/env/reacher.yaml"), seed=0)
+    lones = []
+    for seed in range(k):
+        torch.manual_seed(seed)
+        lones.append(lone_cls(env, hidden_sizes=(16, 16)))
+    torch.manual_seed(99)
+    group = stack_cls(lone_cls(env, hidden_sizes=(16, 16)), k)
+    for i, lone in enumerate(lones):
+        group.load_seed_state(i, lone.state_dict())
+    return lones, group
 
 
 def _batch(n: int, seed: int) -> TensorDict:

@@ -112,23 +112,12 @@ class FusedTD3:
         """A critic step; every ``policy_delay``-th call also an actor step and a Polyak step
         of every target. ``loss_actor`` repeats the latest actor loss between actor steps."""
         obs, act, reward, next_obs, terminated = unpack(batch, self.device)
-        with self.precision:
-            loss_q = self.critic_loss(obs, act, reward, next_obs, terminated)
-        self.flat_q.grad.zero_()
-        loss_q.backward()
-        self.critic_optimizer.step()
-        if self.updates % self.policy_delay == 0:
-            with self.precision:
-                loss_actor = self.actor_loss(obs)
-            self.flat_actor.grad.zero_()
-            loss_actor.backward()
-            self.actor_optimizer.step()
-            with torch.no_grad():
-                self.flat_actor_target.lerp_(self.flat_actor, self.tau)
-                self.flat_q_target.lerp_(self.flat_q, self.tau)
-            self.last_actor_loss = loss_actor.detach()
-        self.updates += 1
-        return TensorDict(loss_actor=self.last_actor_loss, loss_qvalue=loss_q.detach())
+        loss_q = delayed_step(
+            self,
+            lambda: self.critic_loss(obs, act, reward, next_obs, terminated),
+            lambda: self.actor_loss(obs),
+        )
+        return TensorDict(loss_actor=self.last_actor_loss, loss_qvalue=loss_q)
 
     def state_dict(self) -> dict:
         return {
@@ -151,3 +140,28 @@ class FusedTD3:
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])
         self.updates = int(state["updates"])
         self.last_actor_loss = state["last_actor_loss"].to(self.device)
+
+
+def delayed_step(algo, critic_loss, actor_loss) -> torch.Tensor:
+    """TD3's step on ``algo`` (``FusedTD3`` or ``td3_seeds.SeedStackedTD3``): a critic step
+    on ``critic_loss()``; on every ``policy_delay``-th call also an actor step on
+    ``actor_loss()`` and a Polyak step of every target. Losses may be per seed (summed for
+    the step). Returns the detached critic loss; ``algo.last_actor_loss`` keeps the latest
+    actor loss."""
+    with algo.precision:
+        loss_q = critic_loss()
+    algo.flat_q.grad.zero_()
+    loss_q.sum().backward()
+    algo.critic_optimizer.step()
+    if algo.updates % algo.policy_delay == 0:
+        with algo.precision:
+            loss_actor = actor_loss()
+        algo.flat_actor.grad.zero_()
+        loss_actor.sum().backward()
+        algo.actor_optimizer.step()
+        with torch.no_grad():
+            algo.flat_actor_target.lerp_(algo.flat_actor, algo.tau)
+            algo.flat_q_target.lerp_(algo.flat_q, algo.tau)
+        algo.last_actor_loss = loss_actor.detach()
+    algo.updates += 1
+    return loss_q.detach()

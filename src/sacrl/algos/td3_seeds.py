@@ -21,7 +21,7 @@ from sacrl.algos.flat import flatten_
 from sacrl.algos.sac_fused import unpack
 from sacrl.algos.seed_stack import SeedStack, StackMember, linear_pairs, linears, twin_pairs
 from sacrl.algos.stacked import StackedMLP
-from sacrl.algos.td3_fused import FusedTD3
+from sacrl.algos.td3_fused import FusedTD3, delayed_step
 
 
 class SeedStackedTD3(SeedStack):
@@ -33,6 +33,7 @@ class SeedStackedTD3(SeedStack):
     def __init__(self, template: FusedTD3, k: int):
         super().__init__(template, k)
         lone = template
+        self.precision = lone.precision
         self.gamma, self.tau, self.policy_delay = lone.gamma, lone.tau, lone.policy_delay
         self.low, self.high = lone.low, lone.high
         self.act_mid, self.act_half = lone.act_mid, lone.act_half
@@ -137,20 +138,10 @@ class SeedStackedTD3(SeedStack):
         smoothing noise. Returns [K, 2]: each seed's (latest actor loss, critic loss)."""
         seeds = [unpack(b, self.device) for b in batches]
         obs, act, reward, next_obs, terminated = [torch.stack(p) for p in zip(*seeds, strict=True)]
-        with self.template.precision:
-            loss_q = self.critic_loss(obs, act, reward, next_obs, terminated, noise.to(self.device))
-        self.flat_q.grad.zero_()
-        loss_q.sum().backward()
-        self.critic_optimizer.step()
-        if self.updates % self.policy_delay == 0:
-            with self.template.precision:
-                loss_actor = self.actor_loss(obs)
-            self.flat_actor.grad.zero_()
-            loss_actor.sum().backward()
-            self.actor_optimizer.step()
-            with torch.no_grad():
-                self.flat_actor_target.lerp_(self.flat_actor, self.tau)
-                self.flat_q_target.lerp_(self.flat_q, self.tau)
-            self.last_actor_loss = loss_actor.detach()
-        self.updates += 1
-        return torch.stack([self.last_actor_loss, loss_q.detach()], -1)
+        noise = noise.to(self.device)
+        loss_q = delayed_step(
+            self,
+            lambda: self.critic_loss(obs, act, reward, next_obs, terminated, noise),
+            lambda: self.actor_loss(obs),
+        )
+        return torch.stack([self.last_actor_loss, loss_q], -1)
