@@ -16,7 +16,8 @@ algo:
   alpha: 1.0
   # The report names no value. 5 is the SAC-V paper's scale for Ant and the other
   # mid-sized Gym tasks (Humanoid used more): alpha = 1/5 = 0.2, the usual fixed SAC
-  # temperature. Reacher's rewards are small (about -0.1 to -1 a step), so try 10-20 next.
+  # temperature. On Reacher-v5 (no tolerance, 50k frames, 3 seeds) it gave -4.59 at 50k
+  # against -6.90 at scale 1 (bench/results/learning.md, sac_v_rs5 and sac_v).
   reward_scale: 5.0
 
 env:
