@@ -205,7 +205,7 @@ def test_fused_acting_policy_uses_the_trained_actor(env):
     algo.update(fixed_batch(env, 17))
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         after = algo.policy(td.clone())["action"]
-        torch.testing.assert_close(after, algo._act(algo.actor_mlp, td["observation"]))
+        torch.testing.assert_close(after, algo.action_of(algo.actor_mlp, td["observation"]))
     assert not torch.allclose(before, after)
 
 

@@ -97,12 +97,12 @@ class SeedStackedSAC(SeedStack):
         alpha = self.log_alpha.detach().exp()
         with torch.no_grad():
             next_act, next_logp = self._sample(next_obs, noise[:, 0])
-            q_next = self._twin(self.q_target.layers(), next_obs, next_act).min(1)[0]
+            q_next = self.twin(self.q_target.layers(), next_obs, next_act).min(1)[0]
             y = reward + self.gamma * (1 - terminated) * (q_next - alpha[:, None] * next_logp)
         act_pi, logp = self._sample(obs, noise[:, 1])
-        q_data = self._twin(self.q.layers(), obs, act)
+        q_data = self.twin(self.q.layers(), obs, act)
         frozen = [(w.detach(), b.detach()) for w, b in self.q.layers()]
-        q_pi = self._twin(frozen, obs, act_pi).min(1)[0]
+        q_pi = self.twin(frozen, obs, act_pi).min(1)[0]
         return {
             "loss_qvalue": (q_data - y[:, None]).pow(2).mean(-1).sum(-1),
             "loss_actor": (alpha[:, None] * logp - q_pi).mean(-1),
@@ -116,12 +116,6 @@ class SeedStackedSAC(SeedStack):
     def _sample(self, obs, eps):
         loc, scale = nets.ClampedGaussianHead()(self.actor(obs))
         return squash(loc, scale, eps, self.low, self.high)
-
-    def _twin(self, layers, obs, act) -> torch.Tensor:
-        """Q_{k,i}(s, a) for every seed k and twin i: [K, 2, B]."""
-        x = torch.cat([obs, act], -1)
-        x = x.unsqueeze(1).expand(self.k, 2, *x.shape[1:]).reshape(2 * self.k, *x.shape[1:])
-        return StackedMLP.apply_layers(layers, x).view(self.k, 2, -1)
 
     def update(self, batches: Sequence, noise: torch.Tensor) -> torch.Tensor:
         """One gradient step of every seed: ``batches[k]`` is seed k's batch, ``noise[k]``

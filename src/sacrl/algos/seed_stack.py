@@ -44,6 +44,14 @@ class SeedStack:
     def _extra_from_lone(self, k: int, lone) -> None:
         """Take seed k's non-parameter state from ``lone``."""
 
+    # -- what the stacked updates share -----------------------------------------------------
+    def twin(self, layers, obs, act) -> torch.Tensor:
+        """Q_{k,i}(s, a) of twin stack ``layers`` (2K members) for every seed k and twin i,
+        with obs and act [K, B, ...]: [K, 2, B]."""
+        x = torch.cat([obs, act], -1)
+        x = x.unsqueeze(1).expand(self.k, 2, *x.shape[1:]).reshape(2 * self.k, *x.shape[1:])
+        return StackedMLP.apply_layers(layers, x).view(self.k, 2, -1)
+
     # -- the conversions ------------------------------------------------------------------
     def seed_state(self, k: int) -> dict:
         """Seed k's state in the lone algorithm's format (fresh tensors)."""

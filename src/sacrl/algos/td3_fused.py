@@ -82,7 +82,8 @@ class FusedTD3:
         self.updates = 0
         self.last_actor_loss = torch.zeros((), device=self.device)
 
-    def _act(self, mlp: torch.nn.Module, obs: torch.Tensor) -> torch.Tensor:
+    def action_of(self, mlp: torch.nn.Module, obs: torch.Tensor) -> torch.Tensor:
+        """mid + half tanh(mlp(obs)): the bounded action of an actor MLP (or a stack of them)."""
         return self.act_mid + self.act_half * torch.tanh(mlp(obs).float())
 
     def critic_loss(self, obs, act, reward, next_obs, terminated) -> torch.Tensor:
@@ -90,7 +91,8 @@ class FusedTD3:
         a' = clamp(mu'(s') + clamp(noise, -c, c)) (Eq. 14)."""
         noise = (torch.randn_like(act) * self.policy_noise).clamp(-self.noise_clip, self.noise_clip)
         with torch.no_grad():
-            next_act = (self._act(self.actor_target, next_obs) + noise).clamp(self.low, self.high)
+            next_act = self.action_of(self.actor_target, next_obs) + noise
+            next_act = next_act.clamp(self.low, self.high)
             q_next = self.q_target(torch.cat([next_obs, next_act], -1)).squeeze(-1).min(0)[0]
             y = reward + self.gamma * (1 - terminated) * q_next
         q = self.q(torch.cat([obs, act], -1)).squeeze(-1)
@@ -98,7 +100,7 @@ class FusedTD3:
 
     def actor_loss(self, obs: torch.Tensor) -> torch.Tensor:
         """-mean Q_1(s, mu(s)), the critic's weights held fixed."""
-        x = torch.cat([obs, self._act(self.actor_mlp, obs)], -1)
+        x = torch.cat([obs, self.action_of(self.actor_mlp, obs)], -1)
         *hidden, (w_out, b_out) = self.q.layers()
         for w, b in hidden:
             x = torch.relu(F.linear(x, w[0].detach(), b[0, 0].detach()))

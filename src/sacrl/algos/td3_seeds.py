@@ -36,7 +36,6 @@ class SeedStackedTD3(SeedStack):
         self.precision = lone.precision
         self.gamma, self.tau, self.policy_delay = lone.gamma, lone.tau, lone.policy_delay
         self.low, self.high = lone.low, lone.high
-        self.act_mid, self.act_half = lone.act_mid, lone.act_half
         self.policy_noise, self.noise_clip = lone.policy_noise, lone.noise_clip
         layers = linears(lone.actor_mlp)
         hidden = [lin.out_features for lin in layers[:-1]]
@@ -52,12 +51,11 @@ class SeedStackedTD3(SeedStack):
         self.flat_q = flatten_(self.q.parameters())
         self.flat_actor_target = flatten_(self.actor_target.parameters())
         self.flat_q_target = flatten_(self.q_target.parameters())
-        lr = {"actor": lone.actor_optimizer, "critic": lone.critic_optimizer}
         self.actor_optimizer = torch.optim.Adam(
-            [self.flat_actor], lr=lr["actor"].param_groups[0]["lr"], fused=True
+            [self.flat_actor], lr=lone.actor_optimizer.param_groups[0]["lr"], fused=True
         )
         self.critic_optimizer = torch.optim.Adam(
-            [self.flat_q], lr=lr["critic"].param_groups[0]["lr"], fused=True
+            [self.flat_q], lr=lone.critic_optimizer.param_groups[0]["lr"], fused=True
         )
         self.updates = 0  # set from the seeds' checkpoints on resume
         self.last_actor_loss = torch.zeros(k, device=self.device)
@@ -108,28 +106,20 @@ class SeedStackedTD3(SeedStack):
         a = self.low.numel()
         return torch.stack([torch.randn(batch_size, a) for _ in range(updates)])
 
-    def _act(self, stack: StackedMLP, obs: torch.Tensor) -> torch.Tensor:
-        return self.act_mid + self.act_half * torch.tanh(stack(obs).float())
-
-    def _twin(self, layers, obs, act) -> torch.Tensor:
-        """Q_{k,i}(s, a) for every seed k and twin i: [K, 2, B]."""
-        x = torch.cat([obs, act], -1)
-        x = x.unsqueeze(1).expand(self.k, 2, *x.shape[1:]).reshape(2 * self.k, *x.shape[1:])
-        return StackedMLP.apply_layers(layers, x).view(self.k, 2, -1)
-
     def critic_loss(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
         """Each seed's sum_i mean_b (Q_i(s, a) - y)^2 as ``FusedTD3.critic_loss``: [K]."""
         noise = (noise * self.policy_noise).clamp(-self.noise_clip, self.noise_clip)
         with torch.no_grad():
-            next_act = (self._act(self.actor_target, next_obs) + noise).clamp(self.low, self.high)
-            q_next = self._twin(self.q_target.layers(), next_obs, next_act).min(1)[0]
+            next_act = self.template.action_of(self.actor_target, next_obs) + noise
+            next_act = next_act.clamp(self.low, self.high)
+            q_next = self.twin(self.q_target.layers(), next_obs, next_act).min(1)[0]
             y = reward + self.gamma * (1 - terminated) * q_next
-        q = self._twin(self.q.layers(), obs, act)
+        q = self.twin(self.q.layers(), obs, act)
         return (q - y[:, None]).pow(2).mean(-1).sum(-1)
 
     def actor_loss(self, obs: torch.Tensor) -> torch.Tensor:
         """Each seed's -mean Q_1(s, mu(s)), its critics held fixed: [K]."""
-        x = torch.cat([obs, self._act(self.actor, obs)], -1)
+        x = torch.cat([obs, self.template.action_of(self.actor, obs)], -1)
         q1 = [(w[0::2].detach(), b[0::2].detach()) for w, b in self.q.layers()]
         return -StackedMLP.apply_layers(q1, x).squeeze(-1).mean(-1)
 
