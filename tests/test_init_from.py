@@ -12,13 +12,13 @@ from sacrl.envs import make_env
 from sacrl.errors import ConfigError
 from sacrl.run import opened_run, train
 from tests.conftest import make_cfg, metrics_rows
-from tests.test_run import _tensors
+from tests.helpers import leaves
 
 SHORT = ["env.max_episode_steps=100", "eval_episodes=1", "total_frames=200"]
 
 
 def flat(tree) -> torch.Tensor:
-    return torch.cat(list(_tensors(tree)))
+    return torch.cat([t.flatten().float() for _, t in leaves(tree)])
 
 
 @torch.no_grad()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import sys
 
 import pytest
@@ -11,29 +10,7 @@ import torch
 from sacrl import checkpoint as ckpt
 from sacrl.run import train
 from tests.conftest import make_cfg
-
-TIMING = {"wall_s"}
-
-
-def rows(run_dir):
-    with open(run_dir / "metrics.csv", newline="") as f:
-        return [{k: v for k, v in r.items() if k not in TIMING} for r in csv.DictReader(f)]
-
-
-def _tensors(tree):
-    if isinstance(tree, torch.Tensor):
-        yield tree.flatten().float()
-    elif isinstance(tree, dict):
-        for key in sorted(tree, key=str):
-            yield from _tensors(tree[key])
-    elif isinstance(tree, (list, tuple)):
-        for item in tree:
-            yield from _tensors(item)
-
-
-def flat_params(run_dir):
-    """Every tensor of the algorithm's state: networks, targets, temperature, optimiser."""
-    return torch.cat(list(_tensors(ckpt.load(run_dir / "ckpt" / ckpt.LAST)["algo"])))
+from tests.helpers import flat_params, rows
 
 
 @pytest.mark.parametrize("env", ["reacher", "ant"])

@@ -21,7 +21,7 @@ from sacrl.reporting.runs import find_runs, group_runs
 from sacrl.run import train
 from sacrl.seed_group import opened_group, seed_config
 from tests.conftest import make_cfg
-from tests.test_run import flat_params, rows
+from tests.helpers import algo_state, assert_close_rounded, assert_trained_alike, flat_params, rows
 
 GROUP = ["seeds_per_process=2", "total_frames=400", "eval_every=200", "ckpt_every=200"]
 
@@ -44,7 +44,9 @@ def test_a_seed_does_not_depend_on_the_seeds_beside_it(tmp_path, algo):
     lone = tmp_path / "lone"
     train(make_cfg(algo, *GROUP[1:], "seed=1"), lone)
     assert [r["frames"] for r in rows(lone)] == [r["frames"] for r in rows(beside_0)]
-    torch.testing.assert_close(flat_params(beside_0), flat_params(lone), atol=1e-5, rtol=1e-4)
+    updates = int(rows(lone)[-1]["updates"])
+    lr = make_cfg(algo).algo.lr
+    assert_trained_alike(algo_state(beside_0), algo_state(lone), steps=updates, terms=32, lr=lr)
     evals = [
         (float(a["eval/return_mean"]), float(b["eval/return_mean"]))
         for a, b in zip(rows(beside_0), rows(lone), strict=True)
@@ -111,20 +113,19 @@ def test_stacked_update_equals_each_seeds_own_update(batch):
             noise.append(group.draw_noise(1, batch)[0])
             lone.expected = expected
         out = group.update(batches, torch.stack(noise))
+        tol = dict(steps=step + 1, terms=batch)
         for k, lone in enumerate(lones):
             got = dict(zip(KEYS, out[k], strict=True))
             for key in KEYS:
-                torch.testing.assert_close(got[key], lone.expected[key], rtol=1e-5, atol=1e-6)
+                assert_close_rounded(got[key], lone.expected[key], **tol)
             mine, theirs = group.seed_state(k), lone.state_dict()
             for net in ("actor", "q", "q_target"):
                 for name, value in theirs[net].items():
-                    torch.testing.assert_close(mine[net][name], value, rtol=1e-5, atol=1e-6)
+                    assert_close_rounded(mine[net][name], value, **tol)
             torch.testing.assert_close(mine["log_alpha"], theirs["log_alpha"])
             for i, moments in theirs["optimizer"]["state"].items():
                 for m in ("step", "exp_avg", "exp_avg_sq"):
-                    torch.testing.assert_close(
-                        mine["optimizer"]["state"][i][m], moments[m], rtol=1e-5, atol=1e-7
-                    )
+                    assert_close_rounded(mine["optimizer"]["state"][i][m], moments[m], **tol)
 
 
 def test_stacked_td3_update_equals_each_seeds_own_update():
@@ -141,20 +142,19 @@ def test_stacked_td3_update_equals_each_seeds_own_update():
             torch.manual_seed(1000 + 10 * step + k)  # ... drawn again for the group
             noise.append(group.draw_noise(1, 33)[0])
         out = group.update(batches, torch.stack(noise))
+        tol = dict(steps=step + 1, terms=33)
         for k, lone in enumerate(lones):
             for key, value in zip(SeedStackedTD3.keys, out[k], strict=True):
-                torch.testing.assert_close(value, expected[k][key], rtol=1e-5, atol=1e-6)
+                assert_close_rounded(value, expected[k][key], **tol)
             mine, theirs = group.seed_state(k), lone.state_dict()
             assert mine["updates"] == theirs["updates"] == step + 1
             for net in ("actor", "actor_target", "q", "q_target"):
                 for name, value in theirs[net].items():
-                    torch.testing.assert_close(mine[net][name], value, rtol=1e-5, atol=1e-6)
+                    assert_close_rounded(mine[net][name], value, **tol)
             for opt in ("actor_optimizer", "critic_optimizer"):
                 for i, moments in theirs[opt]["state"].items():
                     for m in ("step", "exp_avg", "exp_avg_sq"):
-                        torch.testing.assert_close(
-                            mine[opt]["state"][i][m], moments[m], rtol=1e-5, atol=1e-7
-                        )
+                        assert_close_rounded(mine[opt]["state"][i][m], moments[m], **tol)
     assert not torch.equal(group.flat_actor_target, group.flat_actor)  # targets lag
 
 

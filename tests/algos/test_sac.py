@@ -11,6 +11,7 @@ from sacrl.algos.sac_fused import FusedSAC
 from sacrl.envs import make_env
 from tests.algos.reference import fixed_batch, squashed_sample
 from tests.conftest import make_cfg
+from tests.helpers import assert_close_rounded
 
 GAMMA, TAU = 0.9, 0.05
 
@@ -86,7 +87,7 @@ def test_update_matches_paper_equations(env, impl):
     torch.manual_seed(123)
     got = algo.update(batch.clone())
     for key, value in want.items():
-        torch.testing.assert_close(got[key], value.detach(), rtol=1e-4, atol=1e-5)
+        assert_close_rounded(got[key], value.detach(), terms=17)
     assert nets.target_entropy == -env.action_spec.shape[-1]
 
 
@@ -136,7 +137,7 @@ def test_implementations_agree_step_by_step(env):
         torch.manual_seed(step)
         b = ref.update(batch.clone())
         for key in ("loss_qvalue", "loss_actor", "loss_alpha", "alpha"):
-            torch.testing.assert_close(a[key], b[key], rtol=1e-4, atol=1e-5)
+            assert_close_rounded(a[key], b[key], steps=step + 1, terms=17)
 
 
 def test_acting_policy_samples_the_squashed_gaussian(env):

@@ -10,6 +10,7 @@ from sacrl.algos.sac_v import SACV
 from sacrl.envs import make_env
 from tests.algos.reference import fixed_batch, sac_v_paper_losses
 from tests.conftest import make_cfg
+from tests.helpers import assert_close_rounded
 
 GAMMA, TAU, ALPHA, REWARD_SCALE = 0.9, 0.05, 0.3, 2.5
 
@@ -58,7 +59,7 @@ def test_losses_match_paper_equations(env, n, actor_q):
     torch.manual_seed(123)
     got = algo.update(batch.clone())
     for key, value in want.items():
-        torch.testing.assert_close(got[key], value, rtol=1e-4, atol=1e-5, msg=key)
+        assert_close_rounded(got[key], value, terms=17, msg=key)
     assert got["alpha"].item() == pytest.approx(ALPHA)
 
 

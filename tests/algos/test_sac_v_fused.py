@@ -11,6 +11,7 @@ from sacrl.algos.sac_v_fused import FusedSACV
 from sacrl.envs import make_env
 from tests.algos.reference import fixed_batch, sac_v_paper_losses
 from tests.conftest import make_cfg
+from tests.helpers import assert_close_rounded
 
 GAMMA, TAU, ALPHA, REWARD_SCALE = 0.9, 0.05, 0.3, 2.5
 KW = dict(hidden_sizes=(32, 32), gamma=GAMMA, tau=TAU, alpha=ALPHA, reward_scale=REWARD_SCALE)
@@ -58,7 +59,7 @@ def test_losses_match_paper_equations(env, n, actor_q):
     torch.manual_seed(123)
     got = algo.update(batch.clone())
     for key, value in want.items():
-        torch.testing.assert_close(got[key], value, rtol=1e-4, atol=1e-5, msg=key)
+        assert_close_rounded(got[key], value, terms=17, msg=key)
     assert got["alpha"].item() == pytest.approx(ALPHA)
 
 
@@ -112,4 +113,4 @@ def test_agrees_with_the_torchrl_loss_step_by_step(env):
         torch.manual_seed(step)
         b = ref.update(batch.clone())
         for key in ("loss_actor", "loss_qvalue", "loss_value", "entropy"):
-            torch.testing.assert_close(a[key], b[key], rtol=1e-4, atol=1e-5, msg=key)
+            assert_close_rounded(a[key], b[key], steps=step + 1, terms=17, msg=key)

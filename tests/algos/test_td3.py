@@ -12,6 +12,7 @@ from sacrl.algos.td3_fused import FusedTD3
 from sacrl.envs import make_env
 from tests.algos.test_sac_v import fixed_batch
 from tests.conftest import make_cfg
+from tests.helpers import assert_close_rounded
 
 GAMMA = 0.9
 
@@ -187,10 +188,10 @@ def test_fused_agrees_with_torchrl_step_by_step(env, policy_noise):
         torch.manual_seed(step)
         b = ref.update(batch.clone())
         for key in ("loss_qvalue", "loss_actor"):
-            torch.testing.assert_close(a[key], b[key], rtol=1e-4, atol=1e-5)
+            assert_close_rounded(a[key], b[key], steps=step + 1, terms=17)
     fused_q0 = fused.q.layers()[0][0][0]
     ref_q0 = ref.loss.qvalue_network_params[0]["module", "net", "0", "weight"]
-    torch.testing.assert_close(fused_q0, ref_q0.data, rtol=1e-4, atol=1e-6)
+    assert_close_rounded(fused_q0, ref_q0.data, steps=5, terms=17)
     target_q0 = ref.loss.target_qvalue_network_params[0]["module", "net", "0", "weight"]
     torch.testing.assert_close(fused.q_target.layers()[0][0][0], target_q0.data)
 

@@ -1,0 +1,96 @@
+"""Helpers shared by the tests: run-folder readers and float tolerances that follow from the
+dtype and the number of steps compared (no test imports another test module)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterator, Mapping
+
+import torch
+
+from sacrl import checkpoint as ckpt
+
+TIMING = {"wall_s"}
+
+# Each step chains a few reductions (forward, backward, optimiser) whose rounding errors add;
+# 8 covers that chain. It is the one constant here and it does not depend on the CPU.
+CHAIN = 8
+
+
+def rows(run_dir) -> list[dict[str, str]]:
+    """metrics.csv without its timing columns."""
+    with open(run_dir / "metrics.csv", newline="") as f:
+        return [{k: v for k, v in r.items() if k not in TIMING} for r in csv.DictReader(f)]
+
+
+def leaves(tree, prefix: str = "") -> Iterator[tuple[str, torch.Tensor]]:
+    """Every tensor of a nested state dict, with its path, in a fixed order."""
+    if isinstance(tree, torch.Tensor):
+        yield prefix, tree
+    elif isinstance(tree, Mapping):
+        for key in sorted(tree, key=str):
+            yield from leaves(tree[key], f"{prefix}/{key}")
+    elif isinstance(tree, (list, tuple)):
+        for i, item in enumerate(tree):
+            yield from leaves(item, f"{prefix}[{i}]")
+
+
+def algo_state(run_dir) -> dict[str, torch.Tensor]:
+    """Every tensor of a run's algorithm state (networks, targets, temperature, optimiser)."""
+    return dict(leaves(ckpt.load(run_dir / "ckpt" / ckpt.LAST)["algo"]))
+
+
+def flat_params(run_dir) -> torch.Tensor:
+    return torch.cat([t.flatten().float() for t in algo_state(run_dir).values()])
+
+
+def rounding_tol(dtype: torch.dtype = torch.float32, *, steps: int = 1, terms: int = 1) -> dict:
+    """rtol and atol (atol on the scale of values of order one) for two computations of the
+    same quantity that differ only in summation order. Rounding errors are random in sign, so
+    a sum of `terms` values is off by about sqrt(terms) * eps (Higham, Accuracy and Stability
+    of Numerical Algorithms, 2nd ed., sec. 2.8), and `steps` sequential steps add theirs
+    the same way."""
+    tol = CHAIN * torch.finfo(dtype).eps * math.sqrt(steps * terms)
+    return {"rtol": tol, "atol": tol}
+
+
+def assert_trained_alike(
+    actual: Mapping[str, torch.Tensor],
+    expected: Mapping[str, torch.Tensor],
+    *,
+    steps: int,
+    terms: int,
+    lr: float,
+    outliers: float = 1e-3,
+) -> None:
+    """Two training runs that differ only in summation order: every tensor agrees within
+    rounding (relative to that tensor's largest entry), except a few entries. Those are
+    weights whose gradient stays near zero: Adam divides it by its own running scale, so a
+    rounding-sized change of the gradient can change the step by up to lr. Such an entry may
+    drift like a random walk of `steps` such steps (lr * sqrt(steps)), and at most a fraction
+    `outliers` of all entries may."""
+    assert actual.keys() == expected.keys()
+    rel = rounding_tol(next(iter(expected.values())).dtype, steps=steps, terms=terms)["rtol"]
+    beyond, total = [], 0
+    for key, want in expected.items():
+        got, want = actual[key].double(), want.double()
+        assert got.shape == want.shape, key
+        diff = (got - want).abs()
+        scale = want.abs().max()
+        far = diff > rel * scale
+        beyond += [(key, d) for d in diff[far].tolist()]
+        total += want.numel()
+        if far.any():
+            worst = diff.max().item()
+            assert worst <= lr * math.sqrt(steps), f"{key}: {worst:.3g} > lr*sqrt(steps)"
+    many = f"{len(beyond)} of {total} entries beyond rounding: {beyond[:5]}"
+    assert len(beyond) <= outliers * total, many
+
+
+def assert_close_rounded(actual, expected, *, steps: int = 1, terms: int = 1, msg=None) -> None:
+    """assert_close with rounding_tol; atol on the scale of the expected tensor's entries."""
+    expected = torch.as_tensor(expected)
+    tol = rounding_tol(expected.dtype, steps=steps, terms=terms)["rtol"]
+    scale = expected.abs().max().item() if expected.numel() else 0.0
+    torch.testing.assert_close(actual, expected, rtol=tol, atol=tol * scale, msg=msg)
