@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -11,11 +12,23 @@ from omegaconf import OmegaConf
 
 from sacrl.report import main, make_report
 from sacrl.reporting import stats
-from sacrl.reporting.runs import find_runs
+from sacrl.reporting.runs import DuplicateSeedError, find_runs
 from sacrl.reporting.switch import find_switch
 
 
-def write_run(path, seed, evals, total=None, status="done", algo="sac", legs=None, extra=None):
+def write_run(
+    path,
+    seed,
+    evals,
+    total=None,
+    status="done",
+    algo="sac",
+    legs=None,
+    extra=None,
+    extra_key="eval/stair_step",
+    wall=0.01,
+    train=None,
+):
     """A run folder: config.yaml, metrics.csv with one eval row per (frames, return)."""
     path.mkdir(parents=True)
     frames = [f for f, _ in evals]
@@ -27,14 +40,15 @@ def write_run(path, seed, evals, total=None, status="done", algo="sac", legs=Non
         "threads": 1,
     }
     OmegaConf.save(OmegaConf.create(cfg), path / "config.yaml")
-    columns = ["frames", "wall_s", "eval/return_mean", "working_legs", "eval/stair_step"]
+    columns = ["frames", "episodes", "wall_s", "eval/return_mean", "working_legs", extra_key]
     with open(path / "metrics.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(columns)
+        w.writerow(columns + ([] if train is None else ["train/episode_return"]))
         for i, (fr, ret) in enumerate(evals):
             lg = "" if legs is None else legs[i]
             ex = "" if extra is None else extra[i]
-            w.writerow([fr, fr / 100, ret, lg, ex])
+            tr = [] if train is None else [train[i]]
+            w.writerow([fr, fr // 50, fr * wall, ret, lg, ex, *tr])
     (path / "status.json").write_text(json.dumps({"status": status}))
     return path
 
@@ -128,3 +142,29 @@ def test_a_setting_added_to_sacrl_between_runs_does_not_split_a_group(tmp_path):
     OmegaConf.save(cfg, other / "config.yaml")
     groups = {g["group"]: g["n"] for g in make_report([old, new, other], tmp_path / "o")["groups"]}
     assert groups == {"sac on ant (algo.lr=0.0003)": 2, "sac on ant (algo.lr=0.001)": 1}
+
+
+def grid(root, finals=(-5.0, -4.0)):
+    """Two seeds of one config in the folders ``root/s0``, ``root/s1``."""
+    for seed, final in enumerate(finals):
+        write_run(root / f"s{seed}", seed, [(100, -9.0), (200, final)])
+    return root
+
+
+def test_a_seed_in_two_copies_of_a_grid_is_refused(tmp_path, capsys):
+    grid(tmp_path / "a")
+    shutil.copytree(tmp_path / "a", tmp_path / "b")
+    with pytest.raises(DuplicateSeedError):
+        make_report([tmp_path / "a", tmp_path / "b"], tmp_path / "out")
+    assert main([str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "o")]) != 0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "sac on ant" in err and "seed 0" in err
+    assert str(tmp_path / "a" / "s0") in err and str(tmp_path / "b" / "s0") in err
+
+
+def test_one_folder_reached_twice_counts_once(tmp_path):
+    root = grid(tmp_path / "a")
+    (tmp_path / "link").symlink_to(root)
+    for folders in ([root, root], [root, root / "s1"], [root, tmp_path / "link"]):
+        (group,) = make_report(folders, tmp_path / "out")["groups"]
+        assert group["n"] == 2 and sorted(group["seeds"]) == [0, 1]

@@ -18,7 +18,15 @@ import sys
 from pathlib import Path
 
 from sacrl.reporting import plots, stats
-from sacrl.reporting.runs import RETURN, Group, Run, find_runs, group_runs
+from sacrl.reporting.runs import (
+    RETURN,
+    DuplicateSeedError,
+    Group,
+    Run,
+    check_seeds,
+    find_runs,
+    group_runs,
+)
 from sacrl.reporting.switch import RECOVERED, find_switch
 
 
@@ -164,11 +172,12 @@ def make_report(folders: list[str | Path], out: str | Path) -> dict:
     runs = find_runs(folders)
     if not runs:
         raise FileNotFoundError(f"no run folders under {', '.join(map(str, folders))}")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     done = [r for r in runs if r.problem() is None]
     left_out = [r for r in runs if r.problem() is not None]
     groups, shared = group_runs(done)
+    check_seeds(groups)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     doc = Document("sacrl report")
     doc.text(
         f"{len(runs)} run folders under {', '.join(map(str, folders))}: "
@@ -223,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out or args.folders[0])
     try:
         record = make_report(args.folders, out)
-    except FileNotFoundError as err:
+    except (FileNotFoundError, DuplicateSeedError) as err:
         print(f"sacrl.report: error: {err}", file=sys.stderr)
         return 2
     print(

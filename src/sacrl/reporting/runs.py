@@ -179,7 +179,7 @@ def is_run_dir(path: Path) -> bool:
 def find_runs(folders: list[str | Path]) -> list[Run]:
     """Every run folder at or below ``folders`` (a run folder's own subfolders are not
     searched), in path order."""
-    found: list[Path] = []
+    found: dict[Path, Path] = {}  # by the resolved path: one folder given twice, or nested
     for folder in folders:
         folder = Path(folder)
         if not folder.exists():
@@ -188,10 +188,10 @@ def find_runs(folders: list[str | Path]) -> list[Run]:
         while stack:
             here = stack.pop()
             if is_run_dir(here):
-                found.append(here)
+                found.setdefault(here.resolve(), here)
                 continue
             stack.extend(p for p in here.iterdir() if p.is_dir() and not p.name.startswith("."))
-    return [load_run(p) for p in sorted(set(found))]
+    return [load_run(p) for p in sorted(found.values())]
 
 
 @dataclass
@@ -202,6 +202,24 @@ class Group:
     @property
     def seeds(self) -> list:
         return [r.seed for r in self.runs]
+
+
+class DuplicateSeedError(ValueError):
+    """One seed of one config in two run folders: counting both would overstate n and
+    narrow the interval (two copies of a grid combined, a seed rerun beside its first run)."""
+
+
+def check_seeds(groups: list[Group]) -> None:
+    """Raise DuplicateSeedError when a group holds one seed twice (seeds None not checked)."""
+    for group in groups:
+        first: dict = {}
+        for run in group.runs:
+            if run.seed is not None and run.seed in first:
+                raise DuplicateSeedError(
+                    f"group '{group.label}' has seed {run.seed} twice: "
+                    f"{first[run.seed].path} and {run.path}"
+                )
+            first.setdefault(run.seed, run)
 
 
 def group_runs(runs: list[Run]) -> tuple[list[Group], list[str]]:
