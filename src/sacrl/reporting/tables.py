@@ -1,0 +1,103 @@
+"""The report's tables: final return over seeds, the env's own evaluation keys, switches."""
+
+from __future__ import annotations
+
+import statistics
+
+from sacrl.reporting import stats
+from sacrl.reporting.runs import RETURN, Group, Run
+from sacrl.reporting.switch import RECOVERED, find_switch
+
+
+def _fmt(value, digits: int = 2) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def final_value(run: Run, key: str = RETURN) -> float | None:
+    values = [r[key] for r in run.evals if r.get(key) is not None]
+    return values[-1] if values else None
+
+
+def final_table(groups: list[Group]) -> tuple[list[str], list[list[str]], list[dict]]:
+    head = ["group", "mean", "std", "IQM", "95% CI", "seeds", "frames"]
+    rows, records = [], []
+    for g in groups:
+        s = stats.summary([final_value(r) for r in g.runs])
+        frames = sorted({int(r.evals[-1]["frames"]) for r in g.runs})
+        rows.append(
+            [
+                g.label,
+                _fmt(s["mean"]),
+                _fmt(s["std"]),
+                _fmt(s["iqm"]),
+                f"[{s['ci_low']:.2f}, {s['ci_high']:.2f}]",
+                str(s["n"]),
+                "/".join(str(f) for f in frames),
+            ]
+        )
+        records.append(
+            {
+                "group": g.label,
+                **s,
+                "frames": frames,
+                "seeds": g.seeds,
+                "runs": [str(r.path) for r in g.runs],
+            }
+        )
+    return head, rows, records
+
+
+def extra_table(groups: list[Group]) -> tuple[list[str], list[list[str]]] | None:
+    keys = []
+    for g in groups:
+        for r in g.runs:
+            keys += [k for k in r.extra_eval_keys() if k not in keys]
+    if not keys:
+        return None
+    head = ["group"] + [f"{k} (final)" for k in keys] + [f"{k} (best eval)" for k in keys]
+    rows = []
+    for g in groups:
+        finals, bests = [], []
+        for k in keys:
+            last = [v for v in (final_value(r, k) for r in g.runs) if v is not None]
+            every = [row[k] for r in g.runs for row in r.evals if row.get(k) is not None]
+            finals.append(_fmt(statistics.mean(last)) if last else "-")
+            bests.append(_fmt(max(every)) if every else "-")
+        rows.append([g.label, *finals, *bests])
+    return head, rows
+
+
+def switch_table(groups: list[Group]):
+    head = [
+        "group",
+        "seed",
+        "switch at frame",
+        "return before",
+        "return after",
+        "drop",
+        f"frames to {RECOVERED:.0%} of before",
+    ]
+    rows, marks = [], {}
+    for g in groups:
+        found = [(r, find_switch(r)) for r in g.runs]
+        found = [(r, s) for r, s in found if s is not None]
+        if found:
+            marks[g.label] = statistics.median(s.frames for _, s in found)
+        for r, s in found:
+            rec = "not recovered" if s.recovery_frames is None else str(s.recovery_frames)
+            rows.append(
+                [
+                    g.label,
+                    str(r.seed),
+                    str(s.frames),
+                    _fmt(s.before),
+                    _fmt(s.after),
+                    _fmt(s.drop),
+                    rec,
+                ]
+            )
+    return (head, rows, marks) if rows else (None, None, marks)
