@@ -168,3 +168,24 @@ def test_one_folder_reached_twice_counts_once(tmp_path):
     for folders in ([root, root], [root, root / "s1"], [root, tmp_path / "link"]):
         (group,) = make_report(folders, tmp_path / "out")["groups"]
         assert group["n"] == 2 and sorted(group["seeds"]) == [0, 1]
+
+
+def md_table_after(text, heading):
+    """The first Markdown table after ``## heading``, as {first column: {column: cell}}."""
+    lines = text.split(f"## {heading}", 1)[1].splitlines()
+    table = [line for line in lines if line.startswith("|")]
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in table]
+    head, rows = cells[0], cells[2:]
+    return {row[0]: dict(zip(head, row, strict=True)) for row in rows}
+
+
+def test_best_of_a_lower_is_better_key_is_its_minimum(tmp_path):
+    evals = [(100, -9.0), (200, -6.0), (300, -5.0)]
+    run = write_run(tmp_path / "r", 0, evals, extra=[0.8, 0.05, 0.08], extra_key="eval/distance")
+    step = write_run(tmp_path / "s", 0, evals, algo="td3", extra=[1, 3, 2])
+    make_report([run, step], tmp_path / "out")
+    text = (tmp_path / "out" / "report.md").read_text()
+    table = md_table_after(text, "Env evaluation keys")
+    assert table["sac on ant"]["eval/distance (final)"] == "0.08"
+    assert table["sac on ant"]["eval/distance (best eval: lowest)"] == "0.05"
+    assert table["td3 on ant"]["eval/stair_step (best eval: highest)"] == "3.00"

@@ -18,7 +18,7 @@ from pathlib import Path
 from sacrl.reporting import plots
 from sacrl.reporting.document import Document
 from sacrl.reporting.runs import RETURN, DuplicateSeedError, check_seeds, find_runs, group_runs
-from sacrl.reporting.tables import extra_table, final_table, switch_table
+from sacrl.reporting.tables import BEST_RULE, extra_table, final_table, switch_table
 
 
 def make_report(folders: list[str | Path], out: str | Path) -> dict:
@@ -55,6 +55,7 @@ def make_report(folders: list[str | Path], out: str | Path) -> dict:
         extra = extra_table(groups)
         if extra:
             doc.heading("Env evaluation keys")
+            doc.text(f"final: the mean over seeds of each run's last evaluation; {BEST_RULE}")
             doc.table(*extra)
             keys = dict.fromkeys(head.split(" (")[0] for head in extra[0][1:])  # final, best
             for key in keys:

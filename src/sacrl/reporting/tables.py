@@ -8,6 +8,19 @@ from sacrl.reporting import stats
 from sacrl.reporting.runs import RETURN, Group, Run
 from sacrl.reporting.switch import RECOVERED, find_switch
 
+LOWER_IS_BETTER = ("distance", "error", "loss", "cost")
+BEST_RULE = (
+    "best eval: the lowest value of any seed's evaluations for keys whose name contains "
+    + " or ".join(LOWER_IS_BETTER)
+    + ", the highest for every other key."
+)
+
+
+def lower_is_better(key: str) -> bool:
+    """An env key named for something to shrink (a distance to the goal, an error, a loss,
+    a cost): its best evaluation is its lowest. Every other key's best is its highest."""
+    return any(word in key for word in LOWER_IS_BETTER)
+
 
 def _fmt(value, digits: int = 2) -> str:
     if value is None:
@@ -58,7 +71,8 @@ def extra_table(groups: list[Group]) -> tuple[list[str], list[list[str]]] | None
             keys += [k for k in r.extra_eval_keys() if k not in keys]
     if not keys:
         return None
-    head = ["group"] + [f"{k} (final)" for k in keys] + [f"{k} (best eval)" for k in keys]
+    head = ["group"] + [f"{k} (final)" for k in keys]
+    head += [f"{k} (best eval: {'lowest' if lower_is_better(k) else 'highest'})" for k in keys]
     rows = []
     for g in groups:
         finals, bests = [], []
@@ -66,7 +80,8 @@ def extra_table(groups: list[Group]) -> tuple[list[str], list[list[str]]] | None
             last = [v for v in (final_value(r, k) for r in g.runs) if v is not None]
             every = [row[k] for r in g.runs for row in r.evals if row.get(k) is not None]
             finals.append(_fmt(statistics.mean(last)) if last else "-")
-            bests.append(_fmt(max(every)) if every else "-")
+            best = min if lower_is_better(k) else max
+            bests.append(_fmt(best(every)) if every else "-")
         rows.append([g.label, *finals, *bests])
     return head, rows
 
