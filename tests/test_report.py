@@ -189,3 +189,24 @@ def test_best_of_a_lower_is_better_key_is_its_minimum(tmp_path):
     assert table["sac on ant"]["eval/distance (final)"] == "0.08"
     assert table["sac on ant"]["eval/distance (best eval: lowest)"] == "0.05"
     assert table["td3 on ant"]["eval/stair_step (best eval: highest)"] == "3.00"
+
+
+def test_done_is_finished_below_the_budget_and_diverged_is_its_own_category(tmp_path):
+    evals = [(600, -9.0), (1200, -5.0)]
+    write_run(tmp_path / "done", 0, evals, total=1500)
+    write_run(tmp_path / "short", 1, evals, total=1500, status="stopped")
+    write_run(tmp_path / "nan", 2, evals, total=1500, status="diverged")
+    (tmp_path / "nan" / "status.json").write_text(
+        json.dumps({"status": "diverged", "error": "loss is nan"})
+    )
+    record = make_report([tmp_path], tmp_path / "out")
+    (group,) = record["groups"]
+    assert group["seeds"] == [0] and group["frames"] == [1200]
+    left = {r["run"].rsplit("/", 1)[-1]: r for r in record["left_out"]}
+    assert set(left) == {"short", "nan"}
+    assert left["short"]["category"] == "unfinished"
+    assert left["short"]["why"] == "did not finish (stopped): frame 1200 of 1500"
+    assert left["nan"]["category"] == "diverged"
+    assert left["nan"]["why"] == "diverged at frame 1200 of 1500: loss is nan"
+    table = md_table_after((tmp_path / "out" / "report.md").read_text(), "Runs left out")
+    assert table[str(tmp_path / "nan")]["category"] == "diverged"

@@ -17,7 +17,14 @@ from pathlib import Path
 
 from sacrl.reporting import plots
 from sacrl.reporting.document import Document
-from sacrl.reporting.runs import RETURN, DuplicateSeedError, check_seeds, find_runs, group_runs
+from sacrl.reporting.runs import (
+    RETURN,
+    DuplicateSeedError,
+    Run,
+    check_seeds,
+    find_runs,
+    group_runs,
+)
 from sacrl.reporting.tables import BEST_RULE, extra_table, final_table, switch_table
 
 
@@ -68,13 +75,19 @@ def make_report(folders: list[str | Path], out: str | Path) -> dict:
             doc.table(s_head, s_rows)
             record["switches"] = [dict(zip(s_head, row, strict=True)) for row in s_rows]
     if left_out:
-        doc.heading("Runs left out")
-        rows = [[str(r.path), r.algo, r.env, str(r.seed), r.problem()] for r in left_out]
-        doc.table(["run", "algo", "env", "seed", "why"], rows)
-        record["left_out"] = [{"run": row[0], "why": row[4]} for row in rows]
+        record["left_out"] = left_out_section(doc, left_out)
     doc.write(out)
     (out / "report.json").write_text(json.dumps(record, indent=1, default=str))
     return record
+
+
+def left_out_section(doc: Document, left_out: list[Run]) -> list[dict]:
+    """The runs the statistics leave out, each with its category (failed, interrupted,
+    diverged, unfinished, not started, no evaluation) and why."""
+    doc.heading("Runs left out")
+    rows = [[str(r.path), r.algo, r.env, str(r.seed), *r.verdict()] for r in left_out]
+    doc.table(["run", "algo", "env", "seed", "category", "why"], rows)
+    return [{"run": row[0], "category": row[4], "why": row[5]} for row in rows]
 
 
 def main(argv: list[str] | None = None) -> int:

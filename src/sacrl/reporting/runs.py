@@ -89,18 +89,35 @@ class Run:
 
     def problem(self) -> str | None:
         """Why this run is left out of the statistics, or None when it finished."""
-        state = (self.status or {}).get("status")
+        verdict = self.verdict()
+        return None if verdict is None else verdict[1]
+
+    def verdict(self) -> tuple[str, str] | None:
+        """(category, why) for a run left out, None for a finished one. A run marked done
+        is finished even when its last row falls short of total_frames (nothing logged
+        exactly at the budget); only a run not marked done can be unfinished. A diverged
+        run's frame and error come from its status.json when it holds them."""
+        status = self.status or {}
+        state = status.get("status")
+        at = f"frame {self.frames} of {self.total_frames}"
         if state == "failed":
-            return f"failed: {self.status.get('error', 'unknown error')}"
+            return "failed", f"failed: {status.get('error', 'unknown error')}"
         if state == "interrupted":
-            return f"interrupted at frame {self.frames} of {self.total_frames}"
+            return "interrupted", f"interrupted at {at}"
+        if state == "diverged":
+            at = f"frame {status.get('frames', self.frames)} of {self.total_frames}"
+            detail = status.get("error") or status.get("reason")
+            return "diverged", f"diverged at {at}" + (f": {detail}" if detail else "")
         if not self.rows:
-            return "no metrics (did not start)" if state else "no metrics and no status"
-        if self.frames < self.total_frames:
+            return (
+                "not started",
+                "no metrics (did not start)" if state else "no metrics and no status",
+            )
+        if state != "done" and self.frames < self.total_frames:
             how = "still running or killed" if state == "running" else "stopped"
-            return f"did not finish ({how}): frame {self.frames} of {self.total_frames}"
+            return "unfinished", f"did not finish ({how}): {at}"
         if not self.evals:
-            return "finished without any evaluation (eval_every=0?)"
+            return "no evaluation", "finished without any evaluation (eval_every=0?)"
         return None
 
     def settings(self) -> dict[str, str]:
