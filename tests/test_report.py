@@ -11,8 +11,8 @@ import pytest
 from omegaconf import OmegaConf
 
 from sacrl.report import main, make_report
-from sacrl.reporting import stats
-from sacrl.reporting.runs import DuplicateSeedError, find_runs
+from sacrl.reporting import plots, stats
+from sacrl.reporting.runs import RETURN, DuplicateSeedError, find_runs, group_runs
 from sacrl.reporting.switch import find_switch
 
 
@@ -63,13 +63,31 @@ def test_iqm_and_bootstrap():
     assert stats.bootstrap_ci([5.0]) == (5.0, 5.0)
 
 
-def test_curves_on_a_common_axis_do_not_extrapolate():
+def test_curves_on_a_common_axis_keep_to_the_range_every_seed_has():
     a = (np.array([0.0, 10.0]), np.array([0.0, 10.0]))
     b = (np.array([0.0, 5.0]), np.array([2.0, 4.0]))
     grid, values = stats.on_common_axis([a, b])
-    assert grid.tolist() == [0.0, 5.0, 10.0]
-    assert values[0].tolist() == [0.0, 5.0, 10.0]
-    assert values[1, :2].tolist() == [2.0, 4.0] and np.isnan(values[1, 2])
+    assert grid.tolist() == [0.0, 5.0]  # not 10: seed b has no data there
+    assert values.tolist() == [[0.0, 5.0], [2.0, 4.0]]
+    late = (np.array([2.0, 8.0]), np.array([1.0, 1.0]))
+    grid, values = stats.on_common_axis([a, late], np.linspace(0.0, 10.0, 11))
+    assert grid.tolist() == [2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0] and not np.isnan(values).any()
+
+
+def test_mean_over_seeds_is_drawn_only_where_every_seed_has_data(tmp_path):
+    long = [(f, -20.0 + f / 100) for f in range(100, 1001, 100)]
+    write_run(tmp_path / "fast", 0, long)
+    write_run(tmp_path / "slow", 1, long[:5], total=1000, wall=0.02)  # done before the budget
+    (group,) = group_runs(find_runs([tmp_path]))[0]
+    grid, mean, lo, hi = plots.group_band(group, RETURN, "frames")
+    assert grid.min() == 100 and grid.max() == 500
+    grid, mean, lo, hi = plots.group_band(group, RETURN, "wall_s")
+    assert grid.min() == pytest.approx(2.0) and grid.max() == pytest.approx(10.0)
+    assert not np.isnan(mean).any()
+    assert mean[0] == pytest.approx((-18.0 - 19.0) / 2)  # at 2 s: frame 200 and frame 100
+    assert mean[-1] == pytest.approx((-10.0 - 15.0) / 2)  # at 10 s: both seeds' last
+    make_report([tmp_path], tmp_path / "out")
+    assert "where every seed of the group has data" in (tmp_path / "out" / "report.md").read_text()
 
 
 def test_groups_finals_iqm_and_left_out_runs(tmp_path):

@@ -56,6 +56,7 @@ def make_report(folders: list[str | Path], out: str | Path) -> dict:
         )
         doc.table(head, rows)
         s_head, s_rows, marks = switch_table(groups)
+        doc.text(plots.CAPTION)
         for x, name in (("frames", "return_frames.png"), ("wall_s", "return_wall.png")):
             if plots.plot(groups, RETURN, x, out / name, marks, "evaluation return"):
                 doc.image(name, f"evaluation return against {x}")

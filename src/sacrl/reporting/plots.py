@@ -14,6 +14,11 @@ from sacrl.reporting import stats  # noqa: E402
 from sacrl.reporting.runs import Group, Run  # noqa: E402
 
 WALL_POINTS = 60
+CAPTION = (
+    "Curves: the mean over a group's seeds with its 95% bootstrap band, drawn only where "
+    "every seed of the group has data (the x-axis clipped to the shortest seed's range), "
+    "so no point is a mean over the longest-running seeds alone."
+)
 
 
 def eval_curve(run: Run, key: str, x: str = "frames") -> tuple[np.ndarray, np.ndarray]:
@@ -33,10 +38,9 @@ def group_band(group: Group, key: str, x: str = "frames"):
         return None
     grid = None
     if x == "wall_s":  # each seed's evaluations fall at other times: a shared time grid
-        end = min(c[0].max() for c in curves)
-        grid = np.linspace(min(c[0].min() for c in curves), end, WALL_POINTS)
+        grid = np.linspace(*stats.common_range(curves), WALL_POINTS)
     grid, values = stats.on_common_axis(curves, grid)
-    return (grid, *stats.band(values))
+    return (grid, *stats.band(values)) if grid.size else None
 
 
 def plot(

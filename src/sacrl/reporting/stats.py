@@ -46,17 +46,21 @@ def summary(values) -> dict:
     }
 
 
+def common_range(curves: list[tuple[np.ndarray, np.ndarray]]) -> tuple[float, float]:
+    """The x-range every seed has data in: from the latest first point to the earliest
+    last point. Past it a mean would be over the seeds that ran longest only."""
+    return max(float(x.min()) for x, _ in curves), min(float(x.max()) for x, _ in curves)
+
+
 def on_common_axis(curves: list[tuple[np.ndarray, np.ndarray]], grid: np.ndarray | None = None):
-    """Put each seed's curve (x, y) on one grid by linear interpolation, only inside that
-    seed's own x-range (no extrapolation). Returns (grid, values [seeds, points] with NaN
-    where a seed has no data). The default grid is the union of the seeds' x values."""
+    """Put each seed's curve (x, y) on one grid by linear interpolation, the grid clipped to
+    the range every seed has data in (no extrapolation, no point missing a seed). Returns
+    (grid, values [seeds, points]). The default grid is the union of the seeds' x values."""
     if grid is None:
         grid = np.unique(np.concatenate([x for x, _ in curves]))
-    out = np.full((len(curves), grid.size), np.nan)
-    for i, (x, y) in enumerate(curves):
-        inside = (grid >= x.min()) & (grid <= x.max())
-        out[i, inside] = np.interp(grid[inside], x, y)
-    return grid, out
+    lo, hi = common_range(curves)
+    grid = grid[(grid >= lo) & (grid <= hi)]
+    return grid, np.stack([np.interp(grid, x, y) for x, y in curves])
 
 
 def band(values: np.ndarray):
