@@ -6,13 +6,14 @@ import csv
 import json
 import shutil
 
+import matplotlib.image
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
 from sacrl.report import main, make_report
 from sacrl.reporting import plots, stats
-from sacrl.reporting.runs import RETURN, DuplicateSeedError, find_runs, group_runs
+from sacrl.reporting.runs import RETURN, DuplicateSeedError, Group, find_runs, group_runs
 from sacrl.reporting.switch import find_switch
 
 
@@ -228,3 +229,15 @@ def test_done_is_finished_below_the_budget_and_diverged_is_its_own_category(tmp_
     assert left["nan"]["why"] == "diverged at frame 1200 of 1500: loss is nan"
     table = md_table_after((tmp_path / "out" / "report.md").read_text(), "Runs left out")
     assert table[str(tmp_path / "nan")]["category"] == "diverged"
+
+
+def test_a_legend_of_long_labels_is_not_clipped(tmp_path):
+    long = " ".join(f"algo.setting_{i}=0.000{i}" for i in range(6))
+    groups = []
+    for i in range(4):
+        run = write_run(tmp_path / f"r{i}", i, [(100, -9.0 + i), (200, -5.0 + i)])
+        groups.append(Group(f"sac on ant ({long} seed_offset={i})", find_runs([run])))
+    assert plots.plot(groups, RETURN, "frames", tmp_path / "long.png")
+    image = matplotlib.image.imread(tmp_path / "long.png")[..., :3]
+    border = np.concatenate([image[0], image[-1], image[:, 0], image[:, -1]])
+    assert (border > 0.99).all()  # nothing drawn reaches the picture's edge: no clipping

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -14,6 +15,8 @@ from sacrl.reporting import stats  # noqa: E402
 from sacrl.reporting.runs import Group, Run  # noqa: E402
 
 WALL_POINTS = 60
+LABEL_WIDTH = 90  # characters in a legend line
+LEGEND_LINE_IN = 0.14  # inches of figure height per legend line
 CAPTION = (
     "Curves: the mean over a group's seeds with its 95% bootstrap band, drawn only where "
     "every seed of the group has data (the x-axis clipped to the shortest seed's range), "
@@ -51,27 +54,30 @@ def plot(
     switches: dict | None = None,
     ylabel: str | None = None,
 ) -> bool:
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
-    drawn = False
-    for group in groups:
-        got = group_band(group, key, x)
-        if got is None:
-            continue
-        grid, mean, lo, hi = got
-        line = ax.plot(grid, mean, label=f"{group.label} (n={len(group.runs)})")[0]
+    """One line per group with its band; False (and no file) when no group has data."""
+    bands = [(g, band) for g in groups if (band := group_band(g, key, x)) is not None]
+    if not bands:
+        return False
+    labels = [legend_label(g) for g, _ in bands]
+    legend_lines = sum(label.count("\n") + 1 for label in labels)
+    # the legend goes below the axes (never over the curves): the figure grows to hold it
+    size = (6.4, 3.6 + LEGEND_LINE_IN * legend_lines)
+    fig, ax = plt.subplots(figsize=size, dpi=100, layout="constrained")
+    for (group, (grid, mean, lo, hi)), label in zip(bands, labels, strict=True):
+        line = ax.plot(grid, mean, label=label)[0]
         ax.fill_between(grid, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
         at = (switches or {}).get(group.label)
         if at is not None and x == "frames":
             ax.axvline(at, color=line.get_color(), linestyle="--", linewidth=1)
-        drawn = True
-    if not drawn:
-        plt.close(fig)
-        return False
     ax.set_xlabel({"frames": "env frames", "wall_s": "wall time (s)"}[x])
     ax.set_ylabel(ylabel or key)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    fig.savefig(path)
+    fig.legend(loc="outside lower center", fontsize=7, frameon=False)
+    fig.savefig(path, bbox_inches="tight")  # "tight": nothing drawn is cut at the edge
     plt.close(fig)
     return True
+
+
+def legend_label(group: Group) -> str:
+    """The group's label with its seed count, wrapped: overrides make labels long."""
+    return textwrap.fill(f"{group.label} (n={len(group.runs)})", LABEL_WIDTH)
