@@ -13,7 +13,14 @@ from omegaconf import OmegaConf
 
 from sacrl.report import main, make_report
 from sacrl.reporting import plots, stats
-from sacrl.reporting.runs import RETURN, DuplicateSeedError, Group, find_runs, group_runs
+from sacrl.reporting.runs import (
+    RETURN,
+    TRAIN_RETURN,
+    DuplicateSeedError,
+    Group,
+    find_runs,
+    group_runs,
+)
 from sacrl.reporting.switch import find_switch
 
 
@@ -124,6 +131,7 @@ def test_leg_switch_drop_and_recovery(tmp_path):
     sw = find_switch(r)
     assert (sw.frames, sw.before, sw.after, sw.drop) == (2000, 1000.0, 200.0, 800.0)
     assert sw.recovery_frames == 2000  # 950 >= 90% of 1000 at frame 4000
+    assert sw.episodes == 40  # the episodes column at the switch's row
     record = make_report([run], tmp_path / "out")
     assert record["switches"][0]["frames to 90% of before"] == "2000"
 
@@ -143,6 +151,7 @@ def test_single_run_report_and_cli_errors(tmp_path, capsys):
     run = write_run(tmp_path / "one", 0, [(100, -5.0), (200, -4.0)])
     assert main([str(run)]) == 0
     assert (run / "report.md").exists() and (run / "return_frames.png").exists()
+    assert not (run / "train_return_frames.png").exists()  # no train/episode_return column
     assert main([str(tmp_path / "missing")]) == 2
     assert "no such folder" in capsys.readouterr().err
     (tmp_path / "empty").mkdir()
@@ -241,3 +250,33 @@ def test_a_legend_of_long_labels_is_not_clipped(tmp_path):
     image = matplotlib.image.imread(tmp_path / "long.png")[..., :3]
     border = np.concatenate([image[0], image[-1], image[:, 0], image[:, -1]])
     assert (border > 0.99).all()  # nothing drawn reaches the picture's edge: no clipping
+
+
+def test_curves_against_episodes_and_the_training_return(tmp_path):
+    rows = [(100, -9.0), (150, None), (200, -6.0), (250, None), (300, -5.0)]
+    for seed in (0, 1):
+        write_run(tmp_path / f"s{seed}", seed, rows, train=[-20.0 + seed, -15, "", -12, -10])
+    (group,) = group_runs(find_runs([tmp_path]))[0]
+    grid, mean, _, _ = plots.group_band(group, RETURN, "episodes")
+    assert grid.tolist() == [2.0, 4.0, 6.0] and mean.tolist() == [-9.0, -6.0, -5.0]
+    grid, mean, _, _ = plots.group_band(group, TRAIN_RETURN, "frames")
+    assert grid.tolist() == [100.0, 150.0, 250.0, 300.0] and mean[0] == pytest.approx(-19.5)
+    out = tmp_path / "out"
+    assert main([str(tmp_path), "--x", "episodes", "--out", str(out)]) == 0
+    text = (out / "report.md").read_text()
+    for png in ("return_episodes.png", "train_return_episodes.png", "return_wall.png"):
+        assert png in text and (out / png).exists()
+    assert not (out / "return_frames.png").exists()
+    make_report([tmp_path], tmp_path / "by_frames")
+    assert (tmp_path / "by_frames" / "train_return_frames.png").exists()
+
+
+def test_a_long_training_curve_goes_on_an_even_grid(tmp_path):
+    rows = [(f, None) for f in range(10, 3001, 10)] + [(3010, -1.0)]
+    train = [-100.0 + i / 10 for i in range(len(rows))]
+    for seed in (0, 1):
+        write_run(tmp_path / f"s{seed}", seed, [(f + seed, r) for f, r in rows], 3011, train=train)
+    (group,) = group_runs(find_runs([tmp_path]))[0]
+    grid, mean, _, _ = plots.group_band(group, TRAIN_RETURN, "frames")
+    assert grid.size == plots.MAX_POINTS and grid[0] == 11 and grid[-1] == 3010
+    assert not np.isnan(mean).any()

@@ -1,11 +1,12 @@
 """``python -m sacrl.report <folder> [<folder> ...]``: one report over run folders.
 
 Finds every run folder below the given folders, groups finished runs by their config
-except the seed, and writes ``report.md``, ``report.html`` and PNG plots: evaluation
-return against env frames and against wall time (mean over seeds, 95% bootstrap band),
-a final-performance table (mean, std, IQM with 5+ seeds, 95% CI, seeds, frames), the
-env's own evaluation keys (success, highest stair step...), env switches (the drop and
-the frames to recover 90% of the pre-switch return), and every run left out and why.
+except the seed, and writes ``report.md``, ``report.html`` and PNG plots (mean over seeds,
+95% bootstrap band): evaluation return and the training episodes' return against env
+frames (``--x episodes``: training episodes), evaluation return against wall time; a
+final-performance table (mean, std, IQM with 5+ seeds, 95% CI, seeds, frames), the env's
+own evaluation keys (success, highest stair step...), env switches (the drop and the
+frames to recover 90% of the pre-switch return), and every run left out and why.
 """
 
 from __future__ import annotations
@@ -19,7 +20,9 @@ from sacrl.reporting import plots
 from sacrl.reporting.document import Document
 from sacrl.reporting.runs import (
     RETURN,
+    TRAIN_RETURN,
     DuplicateSeedError,
+    Group,
     Run,
     check_seeds,
     find_runs,
@@ -27,9 +30,18 @@ from sacrl.reporting.runs import (
 )
 from sacrl.reporting.tables import BEST_RULE, extra_table, final_table, switch_table
 
+X_AXES = ("frames", "episodes")  # what the curves are drawn against, besides wall time
+TRAIN_CAPTION = (
+    f"Training episode return ({TRAIN_RETURN}): the mean return of the training episodes "
+    "(the exploring policy) that ended since the row before."
+)
 
-def make_report(folders: list[str | Path], out: str | Path) -> dict:
-    """Write the report of ``folders`` into ``out``; returns what it computed."""
+
+def make_report(folders: list[str | Path], out: str | Path, x: str = "frames") -> dict:
+    """Write the report of ``folders`` into ``out``, curves against ``x`` (``frames`` or
+    ``episodes``) and wall time; returns what it computed."""
+    if x not in X_AXES:
+        raise ValueError(f"x must be one of {', '.join(X_AXES)}, not {x!r}")
     runs = find_runs(folders)
     if not runs:
         raise FileNotFoundError(f"no run folders under {', '.join(map(str, folders))}")
@@ -48,38 +60,57 @@ def make_report(folders: list[str | Path], out: str | Path) -> dict:
         doc.text("Overrides shared by every group: " + " ".join(shared))
     record: dict = {"groups": [], "left_out": [], "switches": []}
     if groups:
-        head, rows, record["groups"] = final_table(groups)
-        doc.heading("Final evaluation return")
-        doc.text(
-            "The last evaluation of each run (deterministic policy); mean and std over "
-            "seeds (std with ddof=1), IQM with 5 or more seeds, 95% bootstrap interval."
-        )
-        doc.table(head, rows)
-        s_head, s_rows, marks = switch_table(groups)
-        doc.text(plots.CAPTION)
-        for x, name in (("frames", "return_frames.png"), ("wall_s", "return_wall.png")):
-            if plots.plot(groups, RETURN, x, out / name, marks, "evaluation return"):
-                doc.image(name, f"evaluation return against {x}")
-        extra = extra_table(groups)
-        if extra:
-            doc.heading("Env evaluation keys")
-            doc.text(f"final: the mean over seeds of each run's last evaluation; {BEST_RULE}")
-            doc.table(*extra)
-            keys = dict.fromkeys(head.split(" (")[0] for head in extra[0][1:])  # final, best
-            for key in keys:
-                name = "eval_" + key.split("/", 1)[1] + ".png"
-                if plots.plot(groups, key, "frames", out / name, marks):
-                    doc.image(name, key)
-        if s_rows:
-            doc.heading("Env switches")
-            doc.text("Dashed lines on the return plot mark the switch (median over seeds).")
-            doc.table(s_head, s_rows)
-            record["switches"] = [dict(zip(s_head, row, strict=True)) for row in s_rows]
+        record["groups"], record["switches"] = group_sections(doc, groups, out, x)
     if left_out:
         record["left_out"] = left_out_section(doc, left_out)
     doc.write(out)
     (out / "report.json").write_text(json.dumps(record, indent=1, default=str))
     return record
+
+
+def group_sections(doc: Document, groups: list[Group], out: Path, x: str):
+    """The finished groups' tables and plots; returns their records and the switches'."""
+    head, rows, records = final_table(groups)
+    doc.heading("Final evaluation return")
+    doc.text(
+        "The last evaluation of each run (deterministic policy); mean and std over "
+        "seeds (std with ddof=1), IQM with 5 or more seeds, 95% bootstrap interval."
+    )
+    doc.table(head, rows)
+    s_head, s_rows, marks = switch_table(groups)
+    curve_plots(doc, groups, out, x, marks)
+    extra = extra_table(groups)
+    if extra:
+        doc.heading("Env evaluation keys")
+        doc.text(f"final: the mean over seeds of each run's last evaluation; {BEST_RULE}")
+        doc.table(*extra)
+        keys = dict.fromkeys(head.split(" (")[0] for head in extra[0][1:])  # final, best
+        for key in keys:
+            name = "eval_" + key.split("/", 1)[1] + ".png"
+            if plots.plot(groups, key, x, out / name, marks):
+                doc.image(name, f"{key} against {plots.X_LABELS[x]}")
+    if not s_rows:
+        return records, []
+    doc.heading("Env switches")
+    doc.text("Dashed lines on the return plots mark the switch (median over seeds).")
+    doc.table(s_head, s_rows)
+    return records, [dict(zip(s_head, row, strict=True)) for row in s_rows]
+
+
+def curve_plots(doc: Document, groups: list[Group], out: Path, x: str, marks: dict) -> None:
+    """Evaluation return against ``x``, the training episodes' return beside it (when the
+    runs log it), and evaluation return against wall time."""
+    doc.text(plots.CAPTION)
+    curves = (
+        (RETURN, x, f"return_{x}.png", "evaluation return"),
+        (TRAIN_RETURN, x, f"train_return_{x}.png", "training episode return"),
+        (RETURN, "wall_s", "return_wall.png", "evaluation return"),
+    )
+    for key, axis, name, label in curves:
+        if plots.plot(groups, key, axis, out / name, marks, label):
+            doc.image(name, f"{label} against {plots.X_LABELS[axis]}")
+            if key == TRAIN_RETURN:
+                doc.text(TRAIN_CAPTION)
 
 
 def left_out_section(doc: Document, left_out: list[Run]) -> list[dict]:
@@ -97,10 +128,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--out", help="where report.md/html and the plots go (default: the first folder)"
     )
+    p.add_argument(
+        "--x",
+        choices=X_AXES,
+        default="frames",
+        help="draw the curves against env frames or training episodes (default: frames)",
+    )
     args = p.parse_args(argv)
     out = Path(args.out or args.folders[0])
     try:
-        record = make_report(args.folders, out)
+        record = make_report(args.folders, out, args.x)
     except (FileNotFoundError, DuplicateSeedError) as err:
         print(f"sacrl.report: error: {err}", file=sys.stderr)
         return 2

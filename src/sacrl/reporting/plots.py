@@ -15,8 +15,10 @@ from sacrl.reporting import stats  # noqa: E402
 from sacrl.reporting.runs import Group, Run  # noqa: E402
 
 WALL_POINTS = 60
+MAX_POINTS = 200  # a longer union of the seeds' x values goes on an even grid
 LABEL_WIDTH = 90  # characters in a legend line
 LEGEND_LINE_IN = 0.14  # inches of figure height per legend line
+X_LABELS = {"frames": "env frames", "episodes": "training episodes", "wall_s": "wall time (s)"}
 CAPTION = (
     "Curves: the mean over a group's seeds with its 95% bootstrap band, drawn only where "
     "every seed of the group has data (the x-axis clipped to the shortest seed's range), "
@@ -24,24 +26,29 @@ CAPTION = (
 )
 
 
-def eval_curve(run: Run, key: str, x: str = "frames") -> tuple[np.ndarray, np.ndarray]:
-    """(x, y) of ``key`` over the run's evaluations; at a frame evaluated twice (around an
-    env switch) the later value, the one the run went on from."""
+def curve(run: Run, key: str, x: str = "frames") -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) of ``key`` over the run's rows that have it (an eval key: its evaluations);
+    at a frame evaluated twice (around an env switch) the later value, the one the run
+    went on from."""
     points = {}
-    for row in run.evals:
-        if row.get(key) is not None:
+    for row in run.rows:
+        if row.get(key) is not None and row.get(x) is not None:
             points[row["frames"]] = (row[x], row[key])
     xs, ys = zip(*points.values(), strict=True) if points else ((), ())
     return np.asarray(xs, float), np.asarray(ys, float)
 
 
 def group_band(group: Group, key: str, x: str = "frames"):
-    curves = [c for c in (eval_curve(r, key, x) for r in group.runs) if c[0].size]
+    """(grid, mean, low, high) over the group's seeds, or None when no point has them all."""
+    curves = [c for c in (curve(r, key, x) for r in group.runs) if c[0].size]
     if not curves:
         return None
     grid = None
-    if x == "wall_s":  # each seed's evaluations fall at other times: a shared time grid
-        grid = np.linspace(*stats.common_range(curves), WALL_POINTS)
+    # each seed's points fall at other times (wall time; training episodes ending at
+    # other frames): a shared grid, bounded so the band's bootstrap stays quick
+    if x == "wall_s" or sum(c[0].size for c in curves) > MAX_POINTS:
+        points = WALL_POINTS if x == "wall_s" else MAX_POINTS
+        grid = np.linspace(*stats.common_range(curves), points)
     grid, values = stats.on_common_axis(curves, grid)
     return (grid, *stats.band(values)) if grid.size else None
 
@@ -54,7 +61,8 @@ def plot(
     switches: dict | None = None,
     ylabel: str | None = None,
 ) -> bool:
-    """One line per group with its band; False (and no file) when no group has data."""
+    """One line per group with its band; False (and no file) when no group has data.
+    ``switches``: per group label, where its env switch falls on each x-axis (a dashed line)."""
     bands = [(g, band) for g in groups if (band := group_band(g, key, x)) is not None]
     if not bands:
         return False
@@ -66,10 +74,10 @@ def plot(
     for (group, (grid, mean, lo, hi)), label in zip(bands, labels, strict=True):
         line = ax.plot(grid, mean, label=label)[0]
         ax.fill_between(grid, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
-        at = (switches or {}).get(group.label)
-        if at is not None and x == "frames":
+        at = (switches or {}).get(group.label, {}).get(x)
+        if at is not None:
             ax.axvline(at, color=line.get_color(), linestyle="--", linewidth=1)
-    ax.set_xlabel({"frames": "env frames", "wall_s": "wall time (s)"}[x])
+    ax.set_xlabel(X_LABELS[x])
     ax.set_ylabel(ylabel or key)
     ax.grid(alpha=0.3)
     fig.legend(loc="outside lower center", fontsize=7, frameon=False)

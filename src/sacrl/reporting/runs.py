@@ -22,6 +22,7 @@ from sacrl.metrics import read_metrics
 # Top-level keys that differ between the seeds of one experiment, or never change results.
 NOT_GROUPED = ("seed", "resume", "progress", "threads", "logger")
 RETURN = "eval/return_mean"
+TRAIN_RETURN = "train/episode_return"  # mean of the training episodes since the last row
 EVAL_STATS = {"return_mean", "return_std", "return_min", "return_max", "length_mean"}
 
 

@@ -17,6 +17,7 @@ class Switch:
     before: float  # the evaluation right before the switch
     after: float  # the evaluation right after it
     recovery_frames: int | None  # None: not back to 90% within the run
+    episodes: int | None = None  # training episodes finished at the switch
 
     @property
     def drop(self) -> float:
@@ -45,4 +46,6 @@ def find_switch(run: Run) -> Switch | None:
         return None
     pre, post = before[-1][RETURN], after[0][RETURN]
     back = next((r for r in after if r[RETURN] >= threshold(pre)), None)
-    return Switch(at, pre, post, None if back is None else int(back["frames"]) - at)
+    episodes = change[1].get("episodes")
+    recovery = None if back is None else int(back["frames"]) - at
+    return Switch(at, pre, post, recovery, None if episodes is None else int(episodes))

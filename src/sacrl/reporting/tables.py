@@ -6,7 +6,7 @@ import statistics
 
 from sacrl.reporting import stats
 from sacrl.reporting.runs import RETURN, Group, Run
-from sacrl.reporting.switch import RECOVERED, find_switch
+from sacrl.reporting.switch import RECOVERED, Switch, find_switch
 
 LOWER_IS_BETTER = ("distance", "error", "loss", "cost")
 BEST_RULE = (
@@ -101,7 +101,7 @@ def switch_table(groups: list[Group]):
         found = [(r, find_switch(r)) for r in g.runs]
         found = [(r, s) for r, s in found if s is not None]
         if found:
-            marks[g.label] = statistics.median(s.frames for _, s in found)
+            marks[g.label] = switch_marks([s for _, s in found])
         for r, s in found:
             rec = "not recovered" if s.recovery_frames is None else str(s.recovery_frames)
             rows.append(
@@ -116,3 +116,12 @@ def switch_table(groups: list[Group]):
                 ]
             )
     return (head, rows, marks) if rows else (None, None, marks)
+
+
+def switch_marks(found: list[Switch]) -> dict[str, float]:
+    """Where a group's switch falls on each x-axis: the median over its seeds."""
+    marks = {"frames": statistics.median(s.frames for s in found)}
+    episodes = [s.episodes for s in found if s.episodes is not None]
+    if episodes:
+        marks["episodes"] = statistics.median(episodes)
+    return marks
