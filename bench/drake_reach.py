@@ -70,7 +70,7 @@ def random_policy(seed: int, episodes: int = 20) -> dict:
     from torchrl.envs.utils import RandomPolicy
 
     from sacrl.envs import make_env
-    from sacrl.evaluate import evaluate
+    from sacrl.evaluation import evaluate
 
     cfg = compose(f"seed={seed}")
     env = make_env(cfg.env, seed=seed)

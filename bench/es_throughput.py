@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 
 from sacrl.algos.es import ES, PolicySpec
-from sacrl.population import make_pool
+from sacrl.loops.evolution.population import make_pool
 
 RESULTS = Path(__file__).parent / "results"
 # name: (env config as conf/env gives it, population, episode limit)
@@ -128,7 +128,7 @@ def record_generation(env_cfg, population, limit) -> list[tuple]:
     state (qpos, qvel after reset) and the controls applied, recorded by wrapping each
     env's own reset and its step (or its class's ``step_many``, which the lockstep rollouts
     call instead where an env has one)."""
-    from sacrl.population import SliceWorker
+    from sacrl.loops.evolution.population import SliceWorker
 
     env_cfg = {**env_cfg, "max_episode_steps": limit}
     es = ES(spec_for(env_cfg), population=population, sigma=0.02, seed=0)

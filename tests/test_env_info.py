@@ -10,7 +10,7 @@ from torchrl.envs.utils import RandomPolicy, check_env_specs
 
 from sacrl.envs import make_env
 from sacrl.errors import ConfigError
-from sacrl.evaluate import EpisodeInfo, evaluate
+from sacrl.evaluation import EpisodeInfo, evaluate
 from sacrl.run import train
 from sacrl.validate import validate
 from tests.conftest import make_cfg, metrics_rows

@@ -14,8 +14,8 @@ from sacrl import checkpoint as ckpt
 from sacrl.algos.es import ES, normalise, policy_spec
 from sacrl.envs import make_env
 from sacrl.errors import ConfigError
-from sacrl.evolution import opened_run
-from sacrl.population import InProcess, ProcessPool, SliceWorker, make_gym_env
+from sacrl.loops.evolution import opened_run
+from sacrl.loops.evolution.population import InProcess, ProcessPool, SliceWorker, make_gym_env
 from sacrl.run import train
 from sacrl.validate import validate
 from tests.conftest import make_cfg
@@ -208,7 +208,7 @@ def test_reacher_batched_steps_equal_member_by_member_rollouts():
 def test_batched_step_only_where_it_defines_the_step_in_use():
     from sacrl.envs.ant import AntLegsEnv
     from sacrl.envs.reacher import ToleranceReacherEnv
-    from sacrl.population import batched_step
+    from sacrl.loops.evolution.population import batched_step
 
     class OwnStep(AntLegsEnv):
         def step(self, action):

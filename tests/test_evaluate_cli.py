@@ -8,7 +8,7 @@ import json
 import imageio.v3 as iio
 import pytest
 
-from sacrl.playback import main
+from sacrl.evaluate import main
 from sacrl.run import train
 from tests.conftest import make_cfg, metrics_rows
 
@@ -58,7 +58,7 @@ def test_bad_arguments_name_the_key(run_dir, tmp_path, capsys):
 
 
 def test_env_at_a_checkpoint_has_the_legs_disabled_only_after_the_switch():
-    from sacrl.playback import env_at
+    from sacrl.evaluate import env_at
 
     env = make_cfg("env=ant_3leg", "env.disable_at.frames=1000").env
     assert env_at(env, {"frames": 999, "episodes": 0})["kwargs"]["disabled_legs"] == []

@@ -14,7 +14,7 @@ from hydra.core.global_hydra import GlobalHydra
 
 from sacrl.app import config_dir
 from sacrl.report import make_report
-from sacrl.run import usable_cores
+from sacrl.rundir import usable_cores
 from tests.conftest import TINY
 from tests.test_cli import sacrl
 

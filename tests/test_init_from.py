@@ -10,7 +10,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from sacrl import checkpoint as ckpt
 from sacrl.envs import make_env
 from sacrl.errors import ConfigError
-from sacrl.run import opened_run, train
+from sacrl.loops.offpolicy import opened_run
+from sacrl.run import train
 from tests.conftest import make_cfg, metrics_rows
 from tests.helpers import leaves
 
@@ -36,7 +37,7 @@ def four_legs(tmp_path_factory):
     obs = make_env(cfg.env, seed=123).reset()
     with opened_run(cfg, run_dir) as loop:
         loop.run()
-        action = mean_action(loop.algo.policy, obs)
+        action = mean_action(loop.lanes[0].algo.policy, obs)
     return run_dir, obs, action
 
 
@@ -45,10 +46,10 @@ def test_new_run_starts_from_the_other_runs_networks(four_legs, tmp_path):
     source, obs, final_action = four_legs
     cfg = make_cfg("+experiment=ant_3leg_from_start", f"init_from={source}", "seed=1", *SHORT)
     with opened_run(cfg, tmp_path) as loop:
-        assert torch.equal(mean_action(loop.algo.policy, obs), final_action)
+        assert torch.equal(mean_action(loop.lanes[0].algo.policy, obs), final_action)
         old = ckpt.load(source / "ckpt" / ckpt.LAST)["algo"]
-        assert torch.equal(flat(loop.algo.state_dict()), flat(old))  # temperature too
-        assert loop.counters.frames == 0 and len(loop.buffer) == 0
+        assert torch.equal(flat(loop.lanes[0].algo.state_dict()), flat(old))  # temperature too
+        assert loop.counters.frames == 0 and len(loop.lanes[0].buffer) == 0
         loop.run()
     assert ckpt.load(tmp_path / "ckpt" / ckpt.LAST)["counters"]["frames"] == 200
     assert {r["working_legs"] for r in metrics_rows(tmp_path)} == {"3"}
@@ -60,7 +61,7 @@ def test_checkpoint_file_works_as_well_as_a_run_folder(four_legs, tmp_path):
     cfg = make_cfg("+experiment=ant_3leg_from_start", f"init_from={best}", *SHORT)
     with opened_run(cfg, tmp_path) as loop:
         expected = ckpt.load(best)["algo"]
-        assert torch.equal(flat(loop.algo.state_dict()), flat(expected))
+        assert torch.equal(flat(loop.lanes[0].algo.state_dict()), flat(expected))
 
 
 @pytest.mark.parametrize("override", ["algo.hidden_sizes=[16,16]", "algo=td3", "env=reacher"])
@@ -85,4 +86,4 @@ def test_resume_wins_over_init_from(four_legs, tmp_path):
     own = flat(ckpt.load(tmp_path / "ckpt" / ckpt.LAST)["algo"])
     with opened_run(make_cfg(*common, f"init_from={tmp_path / 'gone'}"), tmp_path) as loop:
         assert loop.counters.frames == 100
-        assert torch.equal(flat(loop.algo.state_dict()), own)
+        assert torch.equal(flat(loop.lanes[0].algo.state_dict()), own)

@@ -12,7 +12,8 @@ from torchrl.envs.batched_envs import BatchedEnvBase
 
 from sacrl import checkpoint as ckpt
 from sacrl.errors import ConfigError
-from sacrl.run import opened_run, train
+from sacrl.loops.offpolicy import opened_run
+from sacrl.run import train
 from sacrl.validate import validate
 from tests.conftest import make_cfg, metrics_rows
 
@@ -53,12 +54,12 @@ def switch_rows(table: list[dict]) -> tuple[dict, dict]:
 def test_switch_at_frame_reaches_training_and_evaluation_envs(workers, at, tmp_path):
     cfg = make_cfg("env=ant_3leg", f"env.disable_at.frames={at}", f"env_workers={workers}", *SHORT)
     with opened_run(cfg, tmp_path) as loop:
-        assert_leg1(loop.train_env, disabled=False)
-        assert_leg1(loop.eval_env, disabled=False)
+        assert_leg1(loop.lanes[0].train_env, disabled=False)
+        assert_leg1(loop.lanes[0].evaluator.env, disabled=False)
         assert loop.run() == "done"
-        assert len(gears(loop.train_env)) == workers
-        assert_leg1(loop.train_env, disabled=True)
-        assert_leg1(loop.eval_env, disabled=True)
+        assert len(gears(loop.lanes[0].train_env)) == workers
+        assert_leg1(loop.lanes[0].train_env, disabled=True)
+        assert_leg1(loop.lanes[0].evaluator.env, disabled=True)
     table = metrics_rows(tmp_path)
     before, after = switch_rows(table)
     assert before["frames"] == after["frames"] == str(at)
@@ -97,8 +98,8 @@ def test_resume_after_the_switch_keeps_the_leg_disabled(tmp_path):
     train(make_cfg(*common, "total_frames=175"), split)
     with opened_run(make_cfg(*common, "total_frames=300"), split) as loop:
         assert loop.counters.frames == 175
-        assert_leg1(loop.train_env, disabled=True)
-        assert_leg1(loop.eval_env, disabled=True)
+        assert_leg1(loop.lanes[0].train_env, disabled=True)
+        assert_leg1(loop.lanes[0].evaluator.env, disabled=True)
         loop.run()
     strip = [{k: v for k, v in r.items() if k not in TIMING} for r in metrics_rows(split)]
     assert strip == [{k: v for k, v in r.items() if k not in TIMING} for r in metrics_rows(whole)]

@@ -17,9 +17,10 @@ from sacrl.algos.td3_seeds import SeedStackedTD3
 from sacrl.app import config_dir
 from sacrl.envs import make_env
 from sacrl.errors import ConfigError
+from sacrl.loops.offpolicy import opened_run
+from sacrl.loops.offpolicy.seeds import seed_config
 from sacrl.reporting.runs import find_runs, group_runs
 from sacrl.run import train
-from sacrl.seed_group import opened_group, seed_config
 from tests.conftest import make_cfg
 from tests.helpers import algo_state, assert_close_rounded, assert_trained_alike, flat_params, rows
 
@@ -211,9 +212,9 @@ def test_every_seed_of_a_group_can_start_from_init_from(tmp_path):
     train(make_cfg("total_frames=200", "ckpt_every=200", "eval_every=0"), lone)
     start = ckpt.load(lone / "ckpt" / ckpt.LAST)["algo"]
     cfg = make_cfg(*GROUP, f"init_from={lone}", "total_frames=100", "init_random_frames=100")
-    with opened_group(cfg, tmp_path / "g") as group:
+    with opened_run(cfg, tmp_path / "g") as loop:
         for k in range(2):
-            state = group.group.seed_state(k)
+            state = loop.group.seed_state(k)
             for net in ("actor", "q", "q_target"):
                 for name, value in start[net].items():
                     torch.testing.assert_close(state[net][name], value, rtol=0, atol=0)

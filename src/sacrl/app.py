@@ -58,7 +58,7 @@ def grid_threads(launcher: DictConfig) -> int | None:
     n_jobs = launcher.get("n_jobs") if launcher is not None else None
     if n_jobs is None:
         return None
-    from sacrl.run import usable_cores
+    from sacrl.rundir import usable_cores
 
     cores = usable_cores()
     n_jobs = cores if int(n_jobs) < 0 else int(n_jobs)

@@ -1,139 +1,159 @@
-"""Deterministic evaluation: M episodes of the policy's mean action on a separate env.
+"""``python -m sacrl.evaluate <run_dir> [key=value ...]``: a trained policy, looked at.
 
-Also the per-episode reduction of env infos (``env.info_keys``, issue 4), shared by the
-evaluation rows (``eval/<key>``) and the training rows (``train/<key>``).
+Loads a run's last (or best) checkpoint, evaluates the deterministic policy the way the
+training loop does (same env, same evaluation seed unless ``seed=`` is given, so the
+numbers match the run's own evaluation at that checkpoint) and writes a JSON summary and,
+with ``video=true``, MP4 videos rendered offscreen.
+
+    python -m sacrl.evaluate outputs/2026-12-13/15-00-00 episodes=20 video=true
+    keys: episodes (10), ckpt (last|best), seed (the run's eval seed), video (false),
+          video_episodes (1), width (480), height (360), out (<run_dir>/eval/<ckpt>)
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import json
+import sys
+import time
+from pathlib import Path
 
 import torch
-from tensordict import TensorDictBase
-from torchrl.envs.utils import ExplorationType, set_exploration_type
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
 
-MAX_EPISODE_STEPS = 100_000  # a safety net; episodes end through the env's own time limit
-REDUCTIONS = ("max", "min", "last")  # over the steps of one episode
+from sacrl import checkpoint as ckpt
+from sacrl.envs import make_env, plain
+from sacrl.errors import ConfigError
+from sacrl.evaluation import evaluate
+from sacrl.rundir import EVAL_SEED_OFFSET
+from sacrl.schedules import disable_at, start_config, switch_due
 
-
-class EpisodeInfo:
-    """Per-episode values of info keys over a stream of collector batches.
-
-    ``max``/``min`` reduce over the episode's steps, ``last`` takes its final step. An
-    episode can span batches, so the running value of each env's open episode carries over
-    (and is saved with the loop for an exact resume).
-    """
-
-    def __init__(self, reductions: Mapping[str, str]):
-        self.reductions = dict(reductions)
-        self.carry: dict[str, torch.Tensor] = {}  # [envs], NaN = nothing open
-        self.finished: dict[str, list[torch.Tensor]] = {k: [] for k in self.reductions}
-
-    def add(self, batch: TensorDictBase) -> None:
-        """``batch``: [time] or [envs, time], as a collector or a rollout returns it."""
-        if not self.reductions:
-            return
-        batch = batch if batch.ndim == 2 else batch.unsqueeze(0)
-        done = batch["next", "done"].reshape(batch.shape)
-        for key, how in self.reductions.items():
-            values = batch["next", key].reshape(batch.shape).float()
-            if how == "last":
-                self.finished[key].append(values[done])
-            else:
-                self._reduce(key, how, values, done)
-
-    def _reduce(self, key: str, how: str, values: torch.Tensor, done: torch.Tensor) -> None:
-        """Segmented max/min: episode j of env n is segment j of row n, one scatter for all."""
-        n, t = values.shape
-        seg = done.long().cumsum(1) - done.long()  # the step that ends an episode belongs to it
-        ids = (seg + torch.arange(n).unsqueeze(1) * (t + 1)).flatten()
-        out = torch.full((n * (t + 1),), float("nan"))
-        out = out.scatter_reduce(0, ids, values.flatten(), "a" + how, include_self=False)
-        out = out.view(n, t + 1)
-        merge = torch.fmax if how == "max" else torch.fmin  # fmax/fmin skip NaN
-        carry = self.carry.get(key, torch.full((n,), float("nan")))
-        out[:, 0] = merge(out[:, 0], carry)
-        ends = done.sum(1)
-        self.finished[key].append(out[torch.arange(t + 1).unsqueeze(0) < ends.unsqueeze(1)])
-        self.carry[key] = out[torch.arange(n), ends]
-
-    def flush(self, prefix: str, maxima: bool = False) -> dict[str, float]:
-        """``prefix/key``: the mean over episodes finished since the last flush; with
-        ``maxima``, also ``prefix/key_max``, the best episode, for keys reduced by max."""
-        row = {}
-        for key, parts in self.finished.items():
-            values = torch.cat(parts) if parts else torch.empty(0)
-            if values.numel():
-                row[f"{prefix}/{key}"] = values.double().mean().item()
-                if maxima and self.reductions[key] == "max":
-                    row[f"{prefix}/{key}_max"] = values.max().item()
-            parts.clear()
-        return row
-
-    def state_dict(self) -> dict:
-        finished = {k: list(v) for k, v in self.finished.items()}
-        return {"carry": dict(self.carry), "finished": finished}
-
-    def load_state_dict(self, state: dict, open_episodes: bool = True) -> None:
-        """``open_episodes=False``: the env starts new episodes, drop the running values."""
-        self.carry = dict(state["carry"]) if open_episodes else {}
-        self.finished = {k: list(state["finished"].get(k, [])) for k in self.reductions}
+DEFAULTS = {
+    "episodes": 10,
+    "ckpt": "last",
+    "seed": None,
+    "video": False,
+    "video_episodes": 1,
+    "width": 480,
+    "height": 360,
+    "out": None,
+}
 
 
-@torch.no_grad()
-def evaluate(
-    env, policy, episodes: int, seed: int, info_keys: Mapping[str, str] | None = None
-) -> dict[str, float]:
-    """Mean, std, min, max return and mean length over ``episodes`` episodes, plus, for each
-    of ``info_keys``, the mean per-episode value (``eval/<key>``; for a max-reduced key also
-    the best episode's, ``eval/<key>_max``).
+def parse_args(argv: list[str]) -> tuple[Path, dict]:
+    if not argv or "=" in argv[0]:
+        raise ConfigError("usage: python -m sacrl.evaluate <run_dir> [key=value ...]")
+    options = dict(DEFAULTS)
+    for item in argv[1:]:
+        key, sep, value = item.partition("=")
+        if not sep or key not in DEFAULTS:
+            raise ConfigError(
+                f"{item!r} is invalid: expected key=value with key one of {', '.join(DEFAULTS)}"
+            )
+        options[key] = _value(key, value)
+    if options["ckpt"] not in ("last", "best"):
+        raise ConfigError(f"ckpt={options['ckpt']} is invalid: choose last or best")
+    if options["episodes"] < 1:
+        raise ConfigError(f"episodes={options['episodes']} is invalid: must be >= 1")
+    return Path(argv[0]), options
 
-    The env is reseeded with ``seed`` each time, so every evaluation point sees the same
-    start states (lower variance across points, and exact on resume).
-    """
-    env.set_seed(seed)
-    returns, lengths = [], []
-    info = EpisodeInfo(info_keys or {})
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for _ in range(episodes):
-            td = env.rollout(MAX_EPISODE_STEPS, policy, break_when_any_done=True)
-            returns.append(td["next", "episode_reward"][-1].sum())
-            lengths.append(td["next", "step_count"][-1].sum())
-            info.add(td)
-    r = torch.stack(returns).double()
-    return {
-        "eval/return_mean": r.mean().item(),
-        "eval/return_std": r.std(unbiased=False).item(),
-        "eval/return_min": r.min().item(),
-        "eval/return_max": r.max().item(),
-        "eval/length_mean": torch.stack(lengths).double().mean().item(),
-        **info.flush("eval", maxima=True),
+
+def _value(key: str, text: str):
+    if key in ("video",):
+        if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
+            raise ConfigError(f"{key}={text} is invalid: true or false")
+        return text.lower() in ("true", "1", "yes")
+    if key in ("episodes", "video_episodes", "width", "height", "seed"):
+        try:
+            return int(text)
+        except ValueError:
+            raise ConfigError(f"{key}={text} is invalid: an integer") from None
+    return text
+
+
+def env_at(env_cfg, counters: dict) -> dict:
+    """The env as it was at a checkpoint: legs disabled once a scheduled switch had come."""
+    at = disable_at(env_cfg)
+    come = at == (None, None) or switch_due(
+        at, counters.get("frames", 0), counters.get("episodes", 0)
+    )
+    return dict(plain(env_cfg)) if come else start_config(env_cfg)
+
+
+def load_policy(run_dir: Path, which: str = "last"):
+    """(config, env config at the checkpoint, algo with the checkpoint's state, counters)."""
+    if not (run_dir / "config.yaml").exists():
+        raise ConfigError(f"{run_dir} is not a sacrl run folder: no config.yaml there")
+    cfg: DictConfig = OmegaConf.load(run_dir / "config.yaml")
+    try:
+        state = ckpt.load(ckpt.find_checkpoint(run_dir, f"{which}.pt"))
+    except FileNotFoundError as err:
+        raise ConfigError(str(err)) from None
+    counters = state.get("counters") or {k: state[k] for k in ("frames", "episodes") if k in state}
+    env_cfg = env_at(cfg.env, counters)
+    probe = make_env(env_cfg, seed=0)
+    algo = instantiate(cfg.algo, _convert_="all")(probe, device=torch.device("cpu"))
+    algo.load_state_dict(state["algo"])
+    probe.close()
+    return cfg, env_cfg, algo, counters
+
+
+def run(run_dir: Path, options: dict) -> dict:
+    from sacrl import video
+
+    cfg, env_cfg, algo, counters = load_policy(run_dir, options["ckpt"])
+    seed = options["seed"] if options["seed"] is not None else cfg.seed + EVAL_SEED_OFFSET
+    out = Path(options["out"] or run_dir / "eval" / options["ckpt"])
+    out.mkdir(parents=True, exist_ok=True)
+    env = make_env(env_cfg, seed=seed)
+    info_keys = dict(cfg.env.get("info_keys") or {})
+    start = time.perf_counter()
+    stats = evaluate(env, algo.policy, options["episodes"], seed, info_keys)
+    env.close()
+    videos = []
+    if options["video"]:
+        for i in range(options["video_episodes"]):
+            path, ret, n = video.record(
+                env_cfg,
+                algo.policy,
+                seed + i,
+                out / f"episode_{i}.mp4",
+                options["width"],
+                options["height"],
+            )
+            videos.append({"path": str(path), "return": ret, "frames": n})
+    summary = {
+        "run_dir": str(run_dir),
+        "checkpoint": options["ckpt"],
+        "checkpoint_frames": counters.get("frames"),
+        "episodes": options["episodes"],
+        "seed": seed,
+        "env": env_cfg.get("name"),
+        "stats": stats,
+        "videos": videos,
+        "wall_s": time.perf_counter() - start,
     }
+    (out / "evaluation.json").write_text(json.dumps(summary, indent=1))
+    return summary
 
 
-def evaluate_point(loop) -> dict[str, float]:
-    """A loop's evaluation at a log point (off-policy and ES alike): ``evaluate`` its policy,
-    hand the env to the sink for a video, and keep ``ckpt/best.pt`` at the best return.
-
-    ``loop`` has ``s`` (eval_episodes, eval_seed, info_keys), ``eval_env``, ``algo``,
-    ``sink``, ``counters``, ``best_return`` and ``ckpt_dir``."""
-    from dataclasses import asdict
-
-    from sacrl import checkpoint as ckpt
-
-    s = loop.s
-    stats = evaluate(loop.eval_env, loop.algo.policy, s.eval_episodes, s.eval_seed, s.info_keys)
-    loop.sink.eval_video(loop.eval_env, loop.algo.policy, loop.counters.frames)
-    if stats["eval/return_mean"] > loop.best_return:
-        loop.best_return = stats["eval/return_mean"]
-        state = {"algo": loop.algo.state_dict(), **asdict(loop.counters)}
-        ckpt.save_atomic(state, loop.ckpt_dir / ckpt.BEST)
-    return stats
+def main(argv: list[str] | None = None) -> int:
+    try:
+        run_dir, options = parse_args(list(sys.argv[1:] if argv is None else argv))
+        summary = run(run_dir, options)
+    except ConfigError as err:
+        print(f"sacrl.evaluate: error: {err}", file=sys.stderr)
+        return 2
+    s = summary["stats"]
+    print(
+        f"sacrl.evaluate: {summary['episodes']} episodes at frame "
+        f"{summary['checkpoint_frames']}: return {s['eval/return_mean']:.2f} "
+        f"+- {s['eval/return_std']:.2f}"
+    )
+    for v in summary["videos"]:
+        print(f"sacrl.evaluate: video {v['path']} ({v['frames']} frames)")
+    return 0
 
 
-if __name__ == "__main__":  # python -m sacrl.evaluate <run_dir> ...: see sacrl.playback
-    import sys
-
-    from sacrl.playback import main
-
+if __name__ == "__main__":
     sys.exit(main())

@@ -10,7 +10,7 @@ from omegaconf import DictConfig
 
 from sacrl.envs.ant import validate_legs
 from sacrl.errors import ConfigError
-from sacrl.evaluate import REDUCTIONS
+from sacrl.evaluation import REDUCTIONS
 
 _POSITIVE = ("total_frames", "frames_per_batch", "batch_size", "buffer_size", "eval_episodes")
 _NON_NEGATIVE = ("init_random_frames", "eval_every", "ckpt_every", "log_every", "utd_ratio")

@@ -11,7 +11,7 @@ evaluation reads them but never updates them.
 Nothing here touches an env: ``ask`` describes a generation by seeds (the noise of member i
 is regenerated anywhere from ``(seed, generation, index)``, so workers need only theta and
 seeds, as the paper's did) and ``tell`` takes the returns back. The rollouts live in
-``sacrl.population``; the loop in ``sacrl.evolution``.
+``sacrl.loops.evolution.population``; the loop in ``sacrl.loops.evolution``.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ It shares with the off-policy loop the run folder, ``metrics.csv`` (``frames`` i
 frames the population consumed, so ES and SAC curves share an x-axis), the loggers, the
 progress bar, checkpoints (``ckpt/last.pt`` every ``ckpt_every`` frames, at the end and on
 Ctrl-C/SIGTERM; ``ckpt/best.pt`` at the best evaluation) and the deterministic evaluation of
-``evaluate.py`` on a TorchRL env from ``make_env``. A generation's seeds follow from
+``loops/common.py``'s Evaluator on a TorchRL env from ``make_env``. A generation's seeds follow from
 ``(seed, generation)``, so a resumed run continues the same sequence of generations.
 """
 
@@ -15,7 +15,7 @@ import os
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from hydra.utils import instantiate
@@ -23,15 +23,9 @@ from omegaconf import DictConfig
 
 from sacrl import checkpoint as ckpt
 from sacrl.envs import make_env, plain
-from sacrl.evaluate import evaluate_point
-from sacrl.offpolicy import Counters, crossed
-from sacrl.population import Result, make_pool
-from sacrl.run import (
-    EVAL_SEED_OFFSET,
-    eval_render_size,
-    init_from,
-    prepare_run,
-)
+from sacrl.loops.common import Counters, Evaluator, crossed
+from sacrl.loops.evolution.population import Result, make_pool
+from sacrl.rundir import EVAL_SEED_OFFSET, eval_render_size, init_from, prepare_run
 
 log = logging.getLogger("sacrl")
 
@@ -40,19 +34,15 @@ log = logging.getLogger("sacrl")
 class ESSchedule:
     total_frames: int
     eval_every_generations: int  # 0 = never
-    eval_episodes: int
-    eval_seed: int
     ckpt_every: int  # frames
-    info_keys: dict[str, str] = field(default_factory=dict)
 
 
 class EvolutionLoop:
-    def __init__(self, schedule: ESSchedule, algo, pool, eval_env, sink, ckpt_dir):
-        self.s, self.algo, self.pool, self.eval_env = schedule, algo, pool, eval_env
+    def __init__(self, schedule: ESSchedule, algo, pool, evaluator: Evaluator, sink, ckpt_dir):
+        self.s, self.algo, self.pool, self.evaluator = schedule, algo, pool, evaluator
         self.sink = sink  # .row(dict), .progress(frames, eval), as in the off-policy loop
         self.ckpt_dir = Path(ckpt_dir)
         self.counters = Counters()
-        self.best_return = -float("inf")
         self.stop_requested = lambda: False
 
     def run(self) -> str:
@@ -94,34 +84,29 @@ class EvolutionLoop:
 
     def _row(self, stats: dict, result: Result, do_eval: bool) -> dict:
         row = {**asdict(self.counters), "generation": self.counters.updates}
-        row.pop("update_credit")
         row.update({f"train/{k}": v for k, v in stats.items()})
         row["train/episode_return"] = stats["fitness_mean"]
         row["train/episode_length"] = float(result.lengths.mean())
         for key, values in result.infos.items():
             if (values == values).any():  # not all NaN
                 row[f"train/{key}"] = float(values[values == values].mean())
-        if do_eval:
-            row.update(self.evaluate())
+        if do_eval:  # the mean policy: no noise, frozen observation statistics
+            row.update(self.evaluator(self.algo, self.counters))
         self.sink.row(row)
         return row
-
-    def evaluate(self) -> dict[str, float]:
-        """The mean policy (no noise, frozen observation statistics), as the off-policy loop."""
-        return evaluate_point(self)
 
     def state_dict(self) -> dict:
         return {
             "algo": self.algo.state_dict(),
             "counters": asdict(self.counters),
-            "best_return": self.best_return,
+            "best_return": self.evaluator.best_return,
             "rng": ckpt.rng_state(),
         }
 
     def load_state_dict(self, state: dict) -> None:
         self.algo.load_state_dict(state["algo"])
-        self.counters = Counters(**state["counters"])
-        self.best_return = state["best_return"]
+        self.counters = Counters.restore(state["counters"])
+        self.evaluator.best_return = state["best_return"]
         ckpt.set_rng_state(state["rng"])
 
     def save(self, name: str) -> None:
@@ -129,6 +114,7 @@ class EvolutionLoop:
 
     def close(self) -> None:
         self.pool.close()
+        self.evaluator.close()
 
 
 def resolve_workers(algo_cfg) -> int:
@@ -137,9 +123,8 @@ def resolve_workers(algo_cfg) -> int:
 
 
 def build_loop(cfg: DictConfig, run_dir: Path, sink) -> EvolutionLoop:
-    eval_env = make_env(
-        cfg.env, seed=cfg.seed + EVAL_SEED_OFFSET, device="cpu", render_size=eval_render_size(cfg)
-    )
+    eval_seed = cfg.seed + EVAL_SEED_OFFSET
+    eval_env = make_env(cfg.env, seed=eval_seed, device="cpu", render_size=eval_render_size(cfg))
     algo = instantiate(cfg.algo, _convert_="all")(eval_env, device="cpu")
     a = cfg.algo
     env_cfg = plain(cfg.env)
@@ -149,17 +134,16 @@ def build_loop(cfg: DictConfig, run_dir: Path, sink) -> EvolutionLoop:
     schedule = ESSchedule(
         total_frames=cfg.total_frames,
         eval_every_generations=int(a.eval_every_generations),
-        eval_episodes=cfg.eval_episodes,
-        eval_seed=cfg.seed + EVAL_SEED_OFFSET,
         ckpt_every=cfg.ckpt_every,
-        info_keys=dict(env_cfg.get("info_keys") or {}),
     )
-    return EvolutionLoop(schedule, algo, pool, eval_env, sink, run_dir / "ckpt")
+    info_keys = env_cfg.get("info_keys") or {}
+    evaluator = Evaluator(eval_env, cfg.eval_episodes, eval_seed, info_keys, run_dir / "ckpt", sink)
+    return EvolutionLoop(schedule, algo, pool, evaluator, sink, run_dir / "ckpt")
 
 
 @contextmanager
 def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[EvolutionLoop]:
-    """``run.opened_run`` for ``algo=es``: the loop of ``run_dir`` (new, or resumed from its
+    """The loop of ``run_dir`` (new, or resumed from its
     checkpoint), ready to ``run()``; its workers and metrics file are closed on exit."""
     run_dir, state, sink = prepare_run(cfg, run_dir)
     try:

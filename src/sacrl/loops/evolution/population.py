@@ -7,7 +7,7 @@ together: one batched matmul per layer over the members' stacked parameters, the
 physics per member, observation and reward once for the batch), else one ``step`` per live
 member; a member whose episode ended is masked out. The hot path calls the
 unwrapped env (the time limit is counted here) and skips TorchRL's wrapper, about 4x the cost
-of a raw step on Ant (DESIGN.md).
+of a raw step on Ant (bench/results/es_throughput.md).
 
 Backends: ``InProcess`` (one worker, this process), ``ProcessPool`` (worker processes) and
 ``RayPool`` (Ray actors, local or a cluster). All send theta and seeds out and get returns and

@@ -1,0 +1,162 @@
+"""The off-policy loop of a run folder, built from its validated config: K >= 1 lanes, each
+resumed from its checkpoint or, when it has none, started from ``init_from``."""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.utils import ExplorationType
+
+from sacrl import status as run_status
+from sacrl.envs import make_env, make_train_env
+from sacrl.loops.common import Evaluator
+from sacrl.loops.offpolicy.loop import Lane, OffPolicyLoop, Schedule
+from sacrl.loops.offpolicy.seeds import (
+    MARKER,
+    NO_STREAM,
+    SeedStream,
+    group_seeds,
+    make_algo,
+    seed_config,
+    seed_factory,
+)
+from sacrl.rundir import EVAL_SEED_OFFSET, eval_render_size, init_from, prepare_run, set_threads
+from sacrl.schedules import make_switches, start_config
+
+log = logging.getLogger("sacrl")
+
+
+def make_schedule(cfg: DictConfig) -> Schedule:
+    return Schedule(
+        total_frames=cfg.total_frames,
+        init_random_frames=cfg.init_random_frames,
+        frames_per_batch=cfg.frames_per_batch,
+        utd_ratio=cfg.utd_ratio,
+        batch_size=cfg.batch_size,
+        log_every=cfg.log_every,
+        eval_every=cfg.eval_every,
+        ckpt_every=cfg.ckpt_every,
+        info_keys=dict(cfg.env.get("info_keys") or {}),
+    )
+
+
+def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size, device=device))
+
+
+def make_collector(cfg: DictConfig, train_env, policy, device, frames_done: int) -> Collector:
+    return Collector(
+        train_env,
+        policy,
+        frames_per_batch=cfg.frames_per_batch,
+        total_frames=-1,
+        init_random_frames=max(0, cfg.init_random_frames - frames_done),
+        exploration_type=ExplorationType.RANDOM,
+        device=device,
+        storing_device="cpu",
+        auto_register_policy_transforms=False,  # our policies need no env transform
+        track_traj_ids=False,  # unused, and about 0.4 ms a frame
+    )
+
+
+def build_lane(
+    cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory=None, stream=NO_STREAM
+) -> Lane:
+    """One seed's lane; ``algo_factory(env, device)`` builds its algorithm (by default from
+    ``cfg.algo``; a seed group passes its seeds' views)."""
+    device = torch.device(cfg.device)
+    env_cfg = start_config(cfg.env)  # every leg working until a scheduled switch
+    train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.get("env_workers", 1))
+    eval_seed = cfg.seed + EVAL_SEED_OFFSET
+    eval_env = make_env(env_cfg, seed=eval_seed, device="cpu", render_size=eval_render_size(cfg))
+    # Shapes from the unbatched eval env: a ParallelEnv's specs lead with the worker dim.
+    algo = (algo_factory or make_algo(cfg))(eval_env, device=device)
+    schedule = make_schedule(cfg)
+    evaluator = Evaluator(
+        eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys, run_dir / "ckpt", sink
+    )
+    return Lane(
+        schedule,
+        algo,
+        make_collector(cfg, train_env, algo.policy, device, frames_done),
+        make_buffer(cfg, "cpu"),
+        train_env,
+        evaluator,
+        sink,
+        run_dir,
+        switches=make_switches(cfg.env, [train_env, eval_env]),
+        stream=stream,
+    )
+
+
+def start_lane(cfg, run_dir, sink, state, algo_factory=None, stream=NO_STREAM) -> Lane:
+    """The lane, resumed from ``state`` (a checkpoint of its folder) or, when there is none,
+    started from ``cfg.init_from``'s networks: resume wins."""
+    frames_done = state["counters"]["frames"] if state else 0
+    lane = build_lane(cfg, run_dir, sink, frames_done, algo_factory, stream)
+    try:
+        if state is not None:
+            lane.load_state_dict(state)
+            log.info("resumed %s at frame %d", run_dir, frames_done)
+        elif cfg.get("init_from"):
+            log.info("networks from %s", init_from(lane.algo, cfg.init_from))
+    except BaseException:
+        lane.collector.shutdown()
+        raise
+    return lane
+
+
+def lane_folders(cfg: DictConfig, run_dir: Path) -> tuple[list[Path], list[DictConfig], list]:
+    """Folders, configs and RNG streams of the K seeds: the run's own folder for K = 1; for
+    K > 1 ``seed<s>/`` inside it, each with the config of a lone run of that seed."""
+    seeds = group_seeds(cfg)
+    if len(seeds) == 1:
+        return [run_dir], [cfg], [NO_STREAM]
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if not (run_dir / "config.yaml").exists():
+        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    folders = [run_dir / f"seed{s}" for s in seeds]
+    marker = {"seeds": seeds, "folders": [d.name for d in folders]}
+    (run_dir / MARKER).write_text(json.dumps(marker))
+    set_threads(cfg.get("threads"))
+    configs = [seed_config(cfg, s, first=k == 0) for k, s in enumerate(seeds)]
+    for folder, one in zip(folders, configs, strict=True):
+        run_status.write(folder, "running", total_frames=int(one.total_frames), group=seeds)
+    return folders, configs, [SeedStream() for _ in seeds]
+
+
+@contextmanager
+def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
+    """The loop of ``run_dir`` (new, or resumed from its checkpoints), ready to ``run()``;
+    every lane's envs (worker processes too) and metrics file are closed on exit, and with
+    K > 1 a failure is recorded in every seed's ``status.json``."""
+    folders, configs, streams = lane_folders(cfg, Path(run_dir))
+    k_seeds = len(folders)
+    holder: dict = {}  # the stacked group, made with the first seed's lane
+    lanes, sinks = [], []
+    try:
+        for k, (folder, one, stream) in enumerate(zip(folders, configs, streams, strict=True)):
+            with stream.active():  # prepare_run seeds the stream with the seed, as a lone run
+                folder, state, sink = prepare_run(one, folder)
+                sinks.append(sink)
+                factory = seed_factory(one, k, k_seeds, holder) if k_seeds > 1 else None
+                lanes.append(start_lane(one, folder, sink, state, factory, stream))
+        yield OffPolicyLoop(lanes, holder.get("group"))
+    except BaseException as err:
+        for folder in folders if k_seeds > 1 else []:
+            run_status.write_failure(folder, err)
+        raise
+    finally:
+        for lane in lanes:
+            lane.collector.shutdown()
+            lane.evaluator.close()
+        for sink in sinks:
+            sink.close()

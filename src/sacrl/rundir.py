@@ -1,0 +1,146 @@
+"""A run folder and the services every loop takes from it: the folder and its config.yaml,
+the checkpoint to resume from, the Sink that log points go to, seeds and threads, and
+``init_from`` (another run's algorithm state to start from)."""
+
+from __future__ import annotations
+
+import logging
+import os
+import random
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from sacrl import checkpoint as ckpt
+from sacrl.errors import ConfigError
+from sacrl.loggers import make_loggers
+from sacrl.metrics import MetricsFile
+from sacrl.progress import Progress
+
+log = logging.getLogger("sacrl")
+EVAL_SEED_OFFSET = 10_000  # the evaluation env's seed is seed + this
+
+
+class Sink:
+    """Where log points go: metrics.csv, each logger, the progress bar, the job log."""
+
+    def __init__(self, run_dir: Path, cfg: DictConfig, initial_frames: int):
+        self.metrics = MetricsFile(run_dir / "metrics.csv")
+        self.metrics.truncate_after(initial_frames)
+        config = OmegaConf.to_container(cfg, resolve=True)
+        self.loggers = make_loggers(config.get("logger"), run_dir, config)
+        self.bar = Progress(cfg.total_frames, initial_frames, cfg.get("progress", "auto"))
+        self.last_eval: float | None = None
+        self.video_dir = run_dir / "videos" if cfg.get("eval_video") else None
+        self.video_seed = cfg.seed + EVAL_SEED_OFFSET
+
+    def row(self, row: dict) -> None:
+        self.metrics.log(row)
+        for logger in self.loggers:
+            logger.log(row, step=row["frames"])
+        if "eval/return_mean" in row:
+            self.last_eval = row["eval/return_mean"]
+            msg = (
+                f"frames {row['frames']}: eval return {row['eval/return_mean']:.2f} "
+                f"+- {row['eval/return_std']:.2f}"
+            )
+            if self.bar.bar is not None:
+                self.bar.bar.write(msg)
+            else:
+                log.info(msg)
+
+    def eval_video(self, env, policy, frames: int) -> None:
+        """With ``eval_video=true``: one deterministic episode of the evaluation env (made
+        with ``eval_render_size``) as ``videos/eval_<frames>.mp4``, also sent to the
+        loggers that take videos (wandb). Evaluation reseeds its env, so this extra
+        episode changes no later evaluation."""
+        if self.video_dir is None:
+            return
+        from sacrl.video import record_rollout
+
+        path = self.video_dir / f"eval_{frames:09d}.mp4"
+        path, _, _ = record_rollout(env, policy, self.video_seed, path)
+        for logger in self.loggers:
+            if hasattr(logger, "log_video"):
+                logger.log_video(path, step=frames)
+
+    def progress(self, frames: int, eval_return: float | None) -> None:
+        self.bar.update(frames, eval_return)
+
+    def close(self) -> None:
+        self.bar.close()
+        self.metrics.close()
+        for logger in self.loggers:
+            logger.close()
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (a SLURM or taskset allocation, not the node's)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def set_threads(threads: int | None) -> None:
+    torch.set_num_threads(int(threads) if threads else usable_cores())
+
+
+def eval_render_size(cfg: DictConfig) -> tuple[int, int] | None:
+    """(width, height) for the evaluation env when evaluation videos are on."""
+    return tuple(cfg.get("video_size") or (320, 240)) if cfg.get("eval_video") else None
+
+
+def prepare_run(cfg: DictConfig, run_dir: str | Path) -> tuple[Path, dict | None, Sink]:
+    """What every loop does first, on a validated config: make the folder and its
+    config.yaml, set threads and seeds, load ``ckpt/last.pt`` if there is one (a resume),
+    open the Sink."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    if not (run_dir / "config.yaml").exists():
+        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    set_threads(cfg.get("threads"))
+    seed_everything(cfg.seed)
+    last = run_dir / "ckpt" / ckpt.LAST
+    state = ckpt.load(last) if last.exists() else None
+    return run_dir, state, Sink(run_dir, cfg, state["counters"]["frames"] if state else 0)
+
+
+def init_from(algo, path: str | Path) -> Path:
+    """Start ``algo`` from another run's algorithm state (train 4 legs, go on with 3).
+
+    All of ``ckpt["algo"]`` is loaded: networks, targets, temperature and the optimisers'
+    moments, as if that run's training simply went on (the mid-run leg switch keeps them
+    too; and the Algo interface has no per-part state to leave the optimisers out without
+    per-algorithm code). Buffer, counters, env and RNG stay fresh.
+    """
+    try:
+        file = ckpt.find_checkpoint(path)
+        state = ckpt.load(file)
+    except (FileNotFoundError, OSError, RuntimeError) as err:
+        raise ConfigError(f"init_from={str(path)!r} is invalid: {err}") from None
+    if not isinstance(state, dict) or "algo" not in state:
+        raise ConfigError(f"init_from={str(path)!r} is invalid: {file} holds no algo state")
+    try:
+        algo.load_state_dict(state["algo"])
+    except (RuntimeError, KeyError, ValueError, TypeError) as err:
+        raise ConfigError(
+            f"init_from={str(path)!r} is invalid: its algo state does not fit this run's "
+            f"algorithm and env (another algo, network sizes or env shapes?): {_reason(err)}"
+        ) from None
+    return file
+
+
+def _reason(err: Exception) -> str:
+    """The telling line of a load_state_dict error (torch lists every mismatch)."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    telling = [line for line in lines if "size mismatch" in line or "key" in line.lower()]
+    return f"{type(err).__name__}: {(telling or lines or [''])[0]}"[:300]
