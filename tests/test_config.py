@@ -53,3 +53,17 @@ def test_several_loggers_at_once():
 @pytest.mark.parametrize("experiment", _choices("experiment"))
 def test_experiment_composes(experiment):
     assert make_cfg(f"+experiment={experiment}", tiny=False).total_frames > 0
+
+
+def test_stairs_sac_v_is_report_004s_sac():
+    """Report 004's SAC has a value network (its Algorithm 1 and the code it names): algo
+    sac_v with Table I's settings, on the env and evaluation of the ES preset."""
+    cfg = make_cfg("+experiment=stairs_sac_v", tiny=False)
+    es = make_cfg("+experiment=stairs_es", tiny=False)
+    assert cfg.algo._target_.endswith("sac_v.make_sac_v") and cfg.env == es.env
+    table_1 = dict(batch_size=128, buffer_size=1_000_000, total_frames=1_000_000, seed=42)
+    assert {k: cfg[k] for k in table_1} == table_1
+    a = cfg.algo
+    assert (a.lr, a.hidden_sizes, a.gamma, a.tau) == (3e-4, [256, 256], 0.99, 0.01)
+    assert (a.alpha, a.reward_scale) == (1.0, 1.0)  # the named code's value target: Q - log pi
+    assert cfg.eval_episodes == es.eval_episodes
