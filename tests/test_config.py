@@ -10,6 +10,7 @@ from hydra.utils import instantiate
 
 from sacrl.app import config_dir
 from sacrl.envs import make_env
+from sacrl.validate import validate
 from tests.conftest import make_cfg
 
 CONF = Path(config_dir())
@@ -51,8 +52,10 @@ def test_several_loggers_at_once():
 
 
 @pytest.mark.parametrize("experiment", _choices("experiment"))
-def test_experiment_composes(experiment):
-    assert make_cfg(f"+experiment={experiment}", tiny=False).total_frames > 0
+def test_experiment_composes_and_validates(experiment):
+    cfg = make_cfg(f"+experiment={experiment}", tiny=False)
+    validate(cfg)  # e.g. an evaluation schedule that evaluates within the budget
+    assert cfg.total_frames > 0
 
 
 def test_stairs_sac_v_is_report_004s_sac():

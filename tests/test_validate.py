@@ -64,3 +64,38 @@ def test_bf16_needs_the_fused_update():
     with pytest.raises(ConfigError) as err:
         validate(make_cfg("algo.precision=bf16", "algo.impl=torchrl"))
     assert "algo.precision='bf16'" in str(err.value) and "fused" in str(err.value)
+
+
+def test_an_eval_period_past_the_budget_is_refused():
+    """eval_every > total_frames (> 0) evaluates never; the message names the budget."""
+    with pytest.raises(ConfigError) as err:
+        validate(make_cfg("eval_every=500"))  # the tiny budget is 300 frames
+    assert "eval_every=500" in str(err.value) and "total_frames=300" in str(err.value)
+    validate(make_cfg("eval_every=0"))  # never evaluating stays allowed
+    validate(make_cfg("eval_every=300"))  # one evaluation, at the last frame
+
+
+ES = ["algo=es", "algo.population=6", "algo.workers=1", "env.max_episode_steps=50"]
+
+
+def test_an_es_eval_period_past_the_estimated_generations_is_refused():
+    """6 members x 50 steps = at most 300 frames a generation: 900 frames are 3 or more."""
+    with pytest.raises(ConfigError) as err:
+        validate(make_cfg(*ES, "total_frames=900", "algo.eval_every_generations=4"))
+    message = str(err.value)
+    assert message.startswith("algo.eval_every_generations=4 is invalid")
+    assert "3 generations" in message and "estimate" in message and "300" in message
+    validate(make_cfg(*ES, "total_frames=900", "algo.eval_every_generations=3"))
+    validate(make_cfg(*ES, "total_frames=900", "algo.eval_every_generations=0"))
+
+
+def test_the_stairs_es_preset_evaluates_for_at_least_100_generations():
+    """Report 004's ES at its preset budget: 100+ generations even if every episode runs the
+    full 1000 steps, so its every-10-generations evaluation runs (it did not at 1e6 frames)."""
+    cfg = make_cfg("+experiment=stairs_es", tiny=False)
+    validate(cfg)
+    frames_per_generation = cfg.algo.population * 1000  # the stairs env's time limit
+    assert cfg.total_frames // frames_per_generation >= 100
+    assert cfg.total_frames // frames_per_generation >= cfg.algo.eval_every_generations > 0
+    with pytest.raises(ConfigError, match="algo.eval_every_generations=10"):
+        validate(make_cfg("+experiment=stairs_es", "total_frames=1000000", tiny=False))

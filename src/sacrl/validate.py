@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+import gymnasium as gym
 import torch
 from omegaconf import DictConfig
 
@@ -165,9 +166,43 @@ def validate(cfg: DictConfig) -> None:
         f"bf16 is built into the fused update only (algo.impl={impl!r})",
     )
     check_device(str(cfg.device))
+    validate_eval_schedule(cfg, es)
     validate_env(cfg)
     validate_video(cfg)
     validate_seed_group(cfg)
+
+
+def episode_limit(env_cfg: DictConfig) -> int:
+    """The env's time limit as the ES rollouts take it: its config, else its registration."""
+    if env_cfg.get("max_episode_steps"):
+        return int(env_cfg.max_episode_steps)
+    try:
+        registered = gym.spec(str(env_cfg.get("id"))).max_episode_steps
+    except gym.error.Error:
+        registered = None
+    return int(registered or 1000)
+
+
+def validate_eval_schedule(cfg: DictConfig, es: bool) -> None:
+    """An evaluation period the budget never reaches is refused (0, never, stays allowed)."""
+    total = cfg.total_frames
+    if not es:
+        every = cfg.eval_every
+        rule = f"longer than the budget total_frames={total}: no evaluation would run"
+        _check(not every > total, "eval_every", every, rule + " (0 = never evaluate)")
+        return
+    k, pop, steps = cfg.algo.eval_every_generations, cfg.algo.population, episode_limit(cfg.env)
+    most = pop * steps  # frames of a generation whose episodes all run to the time limit
+    estimate, at_most = -(-total // most), -(-total // pop)  # ceil: the last may run over
+    _check(
+        k <= estimate,
+        "algo.eval_every_generations",
+        k,
+        f"total_frames={total} gives an estimated {estimate} generations (at most "
+        f"algo.population {pop} x {steps} max episode steps = {most} frames a generation; "
+        f"up to {at_most} generations only if episodes end much sooner), fewer than {k}: "
+        "no evaluation would run; lower it, raise total_frames, or 0 = never evaluate",
+    )
 
 
 def validate_seed_group(cfg: DictConfig) -> None:
