@@ -5,7 +5,11 @@ from __future__ import annotations
 
 import csv
 import math
+import os
+import subprocess
+import sys
 from collections.abc import Iterator, Mapping
+from pathlib import Path
 
 import torch
 
@@ -94,3 +98,28 @@ def assert_close_rounded(actual, expected, *, steps: int = 1, terms: int = 1, ms
     tol = rounding_tol(expected.dtype, steps=steps, terms=terms)["rtol"]
     scale = expected.abs().max().item() if expected.numel() else 0.0
     torch.testing.assert_close(actual, expected, rtol=tol, atol=tol * scale, msg=msg)
+
+
+def is_final_eval(row: Mapping[str, str]) -> bool:
+    """The row a run writes at its budget: the final policy's evaluation, no training means."""
+    trained = any(v for k, v in row.items() if k.startswith("train/"))
+    return bool(row.get("eval/return_mean")) and not trained
+
+
+def without_final_eval(rows_: list[dict], frames: int) -> list[dict]:
+    """``rows_`` less the final evaluation a run that stopped at ``frames`` wrote (present)."""
+    final = [r for r in rows_ if int(r["frames"]) == frames and is_final_eval(r)]
+    assert len(final) == 1, f"no final evaluation at {frames}"
+    return [r for r in rows_ if r is not final[0]]
+
+
+def sacrl(*args: str, cwd: Path, env: dict | None = None, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "sacrl", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, **(env or {})},
+        **kw,
+    )

@@ -12,20 +12,9 @@ from pathlib import Path
 
 from sacrl import checkpoint as ckpt
 from tests.conftest import TINY
+from tests.helpers import sacrl
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def sacrl(*args: str, cwd: Path, env: dict | None = None, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "sacrl", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env={**os.environ, **(env or {})},
-        **kw,
-    )
 
 
 def test_runs_from_another_directory_and_says_where(tmp_path):
@@ -64,7 +53,7 @@ def test_sigterm_leaves_a_loadable_checkpoint_then_resume_finishes(tmp_path):
         time.sleep(0.2)
     proc.send_signal(signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 0, stderr
+    assert proc.returncode == 3, stderr  # interrupted
     assert "interrupted" in stdout
     state = ckpt.load(run_dir / "ckpt" / ckpt.LAST)
     frames = state["counters"]["frames"]

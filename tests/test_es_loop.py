@@ -127,7 +127,7 @@ def test_resume_continues_the_same_generations(tmp_path):
     frames = ckpt.load(split / "ckpt" / ckpt.LAST)["counters"]["frames"]
     with open(split / "metrics.csv", "a") as f:
         f.write(f"{frames + 1},0,0,0.0\n")
-    train(make_cfg(*common, "total_frames=800"), split)
+    train(make_cfg(*common, "total_frames=800", f"resume={split}"), split)
     assert rows(split) == rows(whole) and len(rows(whole)) >= 4
     assert torch.equal(theta(split), theta(whole))
 

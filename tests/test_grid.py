@@ -16,7 +16,7 @@ from sacrl.app import config_dir
 from sacrl.report import make_report
 from sacrl.rundir import usable_cores
 from tests.conftest import TINY
-from tests.test_cli import sacrl
+from tests.helpers import sacrl
 
 GRID = ["algo=sac,td3", "seed=0,1"]
 

@@ -16,6 +16,7 @@ from sacrl.loops.offpolicy import opened_run
 from sacrl.run import train
 from sacrl.validate import validate
 from tests.conftest import make_cfg, metrics_rows
+from tests.helpers import without_final_eval
 
 LEG1 = [2, 3]  # leg 1's actuators (hip_1, ankle_1) in Ant's actuator order
 TIMING = {"wall_s"}
@@ -102,6 +103,7 @@ def test_resume_after_the_switch_keeps_the_leg_disabled(tmp_path):
         assert_leg1(loop.lanes[0].evaluator.env, disabled=True)
         loop.run()
     strip = [{k: v for k, v in r.items() if k not in TIMING} for r in metrics_rows(split)]
+    strip = without_final_eval(strip, 175)
     assert strip == [{k: v for k, v in r.items() if k not in TIMING} for r in metrics_rows(whole)]
 
 

@@ -10,7 +10,7 @@ import torch
 from sacrl import checkpoint as ckpt
 from sacrl.run import train
 from tests.conftest import make_cfg
-from tests.helpers import flat_params, rows
+from tests.helpers import flat_params, rows, without_final_eval
 
 
 @pytest.mark.parametrize("env", ["reacher", "ant"])
@@ -56,8 +56,8 @@ def test_resume_continues_exactly(env, tmp_path):
     assert ckpt.load(split / "ckpt" / ckpt.LAST)["counters"]["frames"] == 175
     with open(split / "metrics.csv", "a") as f:
         f.write("250,1,1,1.0\n")
-    train(make_cfg(*common, "total_frames=350"), split)
-    assert rows(split) == rows(whole)
+    train(make_cfg(*common, "total_frames=350", f"resume={split}"), split)
+    assert without_final_eval(rows(split), 175) == rows(whole)
     assert torch.equal(flat_params(split), flat_params(whole))
 
 

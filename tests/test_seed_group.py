@@ -79,7 +79,7 @@ def test_each_seed_writes_a_run_folder_like_a_lone_run(tmp_path, algo):
     # A seed's checkpoint is a lone run's: the seed goes on alone from where it stopped.
     folder = root / "seed4"
     cfg = OmegaConf.load(folder / "config.yaml")
-    cfg.total_frames = 500
+    cfg.total_frames, cfg.resume = 500, str(folder)
     assert train(cfg, folder)["frames"] == 500
     assert int(rows(folder)[-1]["frames"]) == 500
 
@@ -92,7 +92,7 @@ def test_group_resume_continues_exactly(tmp_path, algo):
     whole, split = tmp_path / "whole", tmp_path / "split"
     train(make_cfg(*common, "total_frames=420"), whole)
     train(make_cfg(*common, "total_frames=210"), split)
-    train(make_cfg(*common, "total_frames=420"), split)
+    train(make_cfg(*common, "total_frames=420", f"resume={split}"), split)
     for seed in (0, 1):
         assert rows(split / f"seed{seed}") == rows(whole / f"seed{seed}")
         assert torch.equal(flat_params(split / f"seed{seed}"), flat_params(whole / f"seed{seed}"))

@@ -90,6 +90,7 @@ def _job(cfg: DictConfig) -> dict:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
         if in_grid():
             grid_identity(cfg)
+    print(f"sacrl: run folder {run_dir.resolve()}", flush=True)  # first: a log says where
     summary = run.train(cfg, run_dir)
     last = summary["last_eval"]
     print(
@@ -102,14 +103,18 @@ def _job(cfg: DictConfig) -> dict:
 
 @hydra.main(config_path=config_dir(), config_name="config", version_base="1.3")
 def _hydra_main(cfg: DictConfig) -> None:
+    from sacrl.run import EXIT
+
     try:
-        _job(cfg)
+        summary = _job(cfg)
     except (ConfigError, MissingDependency) as err:
         logging.getLogger("sacrl").error(str(err))
         print(f"sacrl: error: {err}", file=sys.stderr)
         if in_grid():
             raise  # Hydra records the failed job and runs the rest of the grid
-        sys.exit(2)
+        sys.exit(EXIT["config"])
+    if not in_grid() and summary["status"] != "done":
+        sys.exit(EXIT[summary["status"]])  # interrupted 3, diverged 4
 
 
 def main() -> int:

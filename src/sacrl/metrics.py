@@ -7,7 +7,6 @@ Rows are flushed as they are written, so a killed run keeps every row it logged.
 from __future__ import annotations
 
 import csv
-import math
 import os
 from pathlib import Path
 
@@ -15,7 +14,8 @@ FIRST_COLUMNS = ["frames", "episodes", "updates", "wall_s"]
 
 
 def _fmt(value) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
+    """Empty = not logged on this row; a non-finite number is written as such (nan, inf)."""
+    if value is None:
         return ""
     if isinstance(value, float):
         return repr(value)
@@ -35,10 +35,19 @@ class MetricsFile:
         self.columns: list[str] = list(FIRST_COLUMNS)
         self._file = None
         if self.path.exists():
+            self._drop_partial_line()
             with open(self.path, newline="") as f:
                 header = next(csv.reader(f), None)
             if header:
                 self.columns = header
+
+    def _drop_partial_line(self) -> None:
+        """A process killed mid-write leaves a last line without its newline: not a row."""
+        data = self.path.read_bytes()
+        if data and not data.endswith(b"\n"):
+            tmp = self.path.with_suffix(".csv.tmp")
+            tmp.write_bytes(data[: data.rfind(b"\n") + 1])
+            os.replace(tmp, self.path)
 
     def truncate_after(self, frames: int) -> None:
         """Drop rows logged after ``frames`` (a run that died after its last checkpoint)."""

@@ -1,8 +1,9 @@
-"""The job: validate the config once, keep ``status.json``, catch Ctrl-C and SIGTERM, pick
-the loop for the algorithm and run it.
+"""The job: validate the config once, hold the run folder, keep ``status.json``, catch
+Ctrl-C, SIGTERM and SIGHUP, pick the loop for the algorithm and run it.
 
 ``train(cfg, run_dir)`` is the whole job without Hydra's entry point, so tests and scripts
-call it directly with a composed config.
+call it directly with a composed config. A folder that already holds a run is continued
+only with ``resume=`` set; anything else refuses it.
 """
 
 from __future__ import annotations
@@ -12,10 +13,14 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from sacrl import status as run_status
-from sacrl.errors import ConfigError
+from sacrl.errors import ConfigError, Diverged
 from sacrl.loops import evolution, offpolicy
+from sacrl.rundir import held, occupied, record_resume, resume_changes
 from sacrl.signals import GracefulStop
 from sacrl.validate import validate
+
+# Exit codes of ``python -m sacrl`` (README: "Exit codes").
+EXIT = {"done": 0, "failed": 1, "config": 2, "interrupted": 3, "diverged": 4}
 
 
 def opener(cfg: DictConfig):
@@ -23,31 +28,58 @@ def opener(cfg: DictConfig):
     return evolution.opened_run if cfg.algo.get("loop") == "evolution" else offpolicy.opened_run
 
 
-def train(cfg: DictConfig, run_dir: str | Path) -> dict:
-    """Run (or resume, when ``run_dir`` holds a checkpoint) the job; returns a summary.
-
-    ``status.json`` records how it went (see ``sacrl.status``)."""
-    run_dir = Path(run_dir)
+def _checked(cfg: DictConfig, run_dir: Path) -> dict | None:
+    """Validate, then the folder rule: a resume may change only a few keys (returned, to be
+    recorded); a new run may not land in a folder that holds one."""
+    resuming = bool(cfg.get("resume"))
     try:
         validate(cfg)  # before anything is written: a bad config leaves no folder behind
     except ConfigError as err:
-        if run_dir.exists():  # a grid job's folder (Hydra made it): record the failure
+        if run_dir.exists() and not resuming and not occupied(run_dir):
+            run_status.write_failure(run_dir, err)  # a grid job's folder (Hydra made it)
+        raise
+    if resuming:
+        return resume_changes(run_dir, cfg)
+    if occupied(run_dir):
+        raise ConfigError(
+            f"{run_dir} already holds a run: continue it with resume={run_dir}, "
+            "or give the new run its own folder (hydra.run.dir=...)"
+        )
+    return None
+
+
+def train(cfg: DictConfig, run_dir: str | Path) -> dict:
+    """Run (or, with ``resume`` set, continue) the job; returns a summary.
+
+    ``status.json`` records how it went (see ``sacrl.status``)."""
+    run_dir = Path(run_dir)
+    changes = _checked(cfg, run_dir)
+    with held(run_dir):
+        if changes is not None:
+            frames = (run_status.read(run_dir) or {}).get("frames")
+            record_resume(run_dir, cfg, changes, frames)
+        run_status.write(run_dir, "running", total_frames=int(cfg.total_frames))
+        try:
+            with opener(cfg)(cfg, run_dir) as loop, GracefulStop() as stop:
+                loop.stop_requested = stop.requested
+                status = _run(loop, run_dir, cfg)
+        except BaseException as err:
             run_status.write_failure(run_dir, err)
-        raise
-    run_status.write(run_dir, "running", total_frames=int(cfg.total_frames))
-    try:
-        with opener(cfg)(cfg, run_dir) as loop, GracefulStop() as stop:
-            loop.stop_requested = stop.requested
-            status = loop.run()
-    except BaseException as err:
-        run_status.write_failure(run_dir, err)
-        raise
-    run_status.write(
-        run_dir, status, frames=loop.counters.frames, total_frames=int(cfg.total_frames)
-    )
+            raise
     return {
         "status": status,
         "frames": loop.counters.frames,
         "last_eval": loop.sink.last_eval,
         "run_dir": str(run_dir),
     }
+
+
+def _run(loop, run_dir: Path, cfg: DictConfig) -> str:
+    total = int(cfg.total_frames)
+    try:
+        status = loop.run()
+    except Diverged as err:
+        run_status.write(run_dir, "diverged", frames=err.frames, total_frames=total, error=str(err))
+        return "diverged"
+    run_status.write(run_dir, status, frames=loop.counters.frames, total_frames=total)
+    return status

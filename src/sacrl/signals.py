@@ -1,5 +1,6 @@
-"""Ctrl-C and SIGTERM ask the loop to stop at the end of its iteration, so it can write a
-final checkpoint and flush every logger. A second Ctrl-C stops at once."""
+"""Ctrl-C, SIGTERM and SIGHUP (a closed terminal or ssh session) ask the loop to stop at the
+end of its iteration, so it can write a final checkpoint and flush every logger. A second
+Ctrl-C stops at once."""
 
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ class GracefulStop:
 
     def __enter__(self) -> GracefulStop:
         if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
+            for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
                 self._previous[sig] = signal.signal(sig, self._handle)
         return self
 

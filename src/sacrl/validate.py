@@ -130,6 +130,21 @@ def validate_es(cfg: DictConfig) -> None:
     _check(not scheduled, "env.disable_at", dict(at), "algo=es has no mid-run leg switch")
 
 
+def check_budget(total: int, per_batch: int) -> None:
+    """The collector delivers whole batches, so a run ends at its budget exactly only when
+    the budget is a whole number of them."""
+    if per_batch <= 0 or total % per_batch == 0:
+        return
+    below, above = total // per_batch * per_batch, (total // per_batch + 1) * per_batch
+    _check(
+        False,
+        "total_frames",
+        total,
+        f"not a multiple of frames_per_batch={per_batch}, so the run would stop at {above}; "
+        f"use {below or above} or {above}",
+    )
+
+
 def validate(cfg: DictConfig) -> None:
     """Raise ConfigError on the first impossible value."""
     es = cfg.algo.get("loop") == "evolution"
@@ -155,6 +170,8 @@ def validate(cfg: DictConfig) -> None:
         f"larger than the budget total_frames={cfg.total_frames}",
     )
     _check(isinstance(cfg.seed, int), "seed", cfg.seed, "it must be an integer")
+    if not es:
+        check_budget(int(cfg.total_frames), int(cfg.frames_per_batch))
     impl = cfg.algo.get("impl")
     _check(impl in (None, "fused", "torchrl"), "algo.impl", impl, "use fused or torchrl")
     precision = cfg.algo.get("precision", "fp32")

@@ -3,11 +3,16 @@ and the Evaluator, which owns the evaluation env, its seed, the info keys and ``
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import numpy as np
+import torch
+
 from sacrl import checkpoint as ckpt
+from sacrl.errors import Diverged
 from sacrl.evaluation import evaluate
 
 
@@ -30,6 +35,26 @@ def crossed(period: int, before: int, after: int) -> bool:
     return period > 0 and after // period > before // period
 
 
+def check_finite(values, frames: int, path: str = "") -> None:
+    """Raise ``Diverged`` naming the first non-finite number in ``values`` (a dict of
+    losses, or a state dict of tensors)."""
+    if isinstance(values, torch.Tensor):
+        if values.is_floating_point() and not bool(torch.isfinite(values).all()):
+            raise Diverged(frames, path or "a value")
+    elif isinstance(values, np.ndarray):
+        if values.dtype.kind == "f" and not np.isfinite(values).all():
+            raise Diverged(frames, path or "a value")
+    elif isinstance(values, float):
+        if not math.isfinite(values):
+            raise Diverged(frames, path)
+    elif isinstance(values, Mapping):
+        for key, value in values.items():
+            check_finite(value, frames, f"{path}.{key}" if path else str(key))
+    elif isinstance(values, (list, tuple)):
+        for i, value in enumerate(values):
+            check_finite(value, frames, f"{path}[{i}]")
+
+
 class Evaluator:
     """A loop's evaluation at a log point: ``episodes`` deterministic episodes on its own env,
     reseeded with ``seed`` each time (every point sees the same start states, and a resume
@@ -41,9 +66,11 @@ class Evaluator:
         self.best_path = Path(ckpt_dir) / ckpt.BEST
         self.sink = sink
         self.best_return = -float("inf")
+        self.last_frames: int | None = None  # when it last evaluated
 
     def __call__(self, algo, counters: Counters) -> dict[str, float]:
         stats = evaluate(self.env, algo.policy, self.episodes, self.seed, self.info_keys)
+        self.last_frames = counters.frames
         self.sink.eval_video(self.env, algo.policy, counters.frames)
         if stats["eval/return_mean"] > self.best_return:
             self.best_return = stats["eval/return_mean"]

@@ -23,7 +23,7 @@ from omegaconf import DictConfig
 
 from sacrl import checkpoint as ckpt
 from sacrl.envs import make_env, plain
-from sacrl.loops.common import Counters, Evaluator, crossed
+from sacrl.loops.common import Counters, Evaluator, check_finite, crossed
 from sacrl.loops.evolution.population import Result, make_pool
 from sacrl.rundir import EVAL_SEED_OFFSET, eval_render_size, init_from, prepare_run
 
@@ -110,7 +110,9 @@ class EvolutionLoop:
         ckpt.set_rng_state(state["rng"])
 
     def save(self, name: str) -> None:
-        ckpt.save_atomic(self.state_dict(), self.ckpt_dir / name)
+        state = self.state_dict()
+        check_finite(state["algo"], self.counters.frames)  # keep the last finite checkpoint
+        ckpt.save_atomic(state, self.ckpt_dir / name)
 
     def close(self) -> None:
         self.pool.close()

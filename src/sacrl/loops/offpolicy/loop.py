@@ -20,7 +20,7 @@ from sacrl import checkpoint as ckpt
 from sacrl import envs
 from sacrl import status as run_status
 from sacrl.evaluation import EpisodeInfo
-from sacrl.loops.common import Counters, crossed
+from sacrl.loops.common import Counters, check_finite, crossed
 from sacrl.loops.offpolicy.seeds import NO_STREAM
 
 # What the algorithms read from a transition; the rest of the collector's output stays out
@@ -132,13 +132,26 @@ class Lane:
     def log_row(self, evaluate: bool) -> dict:
         """One row of metrics: counters, training means since the last row, switch columns
         (e.g. ``working_legs``) and, with ``evaluate``, the evaluation."""
-        row = {**asdict(self.counters), **self.acc.flush(), **self.info.flush("train")}
+        train = self.acc.flush()
+        row = {**asdict(self.counters), **train, **self.info.flush("train")}
         for switch in self.switches:
             row.update(switch.columns())
         if evaluate:
             row.update(self.evaluator(self.algo, self.counters))
-        self.sink.row(row)
+        self.sink.row(row)  # a non-finite loss is written as nan, then the run stops
+        check_finite(train, self.counters.frames)
         return row
+
+    def final_eval(self) -> None:
+        """At the budget: the final policy's evaluation, unless it was just evaluated. Its
+        row holds no training means (those stay for the next row, should the run go on)."""
+        if self.s.eval_every <= 0 or self.evaluator.last_frames == self.counters.frames:
+            return
+        row = asdict(self.counters)
+        for switch in self.switches:
+            row.update(switch.columns())
+        row.update(self.evaluator(self.algo, self.counters))
+        self.sink.row(row)
 
     def state_dict(self) -> dict:
         acc = self.acc
@@ -172,7 +185,9 @@ class Lane:
         ckpt.set_rng_state(state["rng"])
 
     def save(self, name: str) -> None:
-        ckpt.save_atomic(self.state_dict(), self.ckpt_dir / name)
+        state = self.state_dict()
+        check_finite(state["algo"], self.counters.frames)  # keep the last finite checkpoint
+        ckpt.save_atomic(state, self.ckpt_dir / name)
 
 
 class OffPolicyLoop:
@@ -247,6 +262,8 @@ class OffPolicyLoop:
         (the job's own folder gets its status from the job)."""
         for lane in self.lanes:
             with lane.stream.active():
+                if status == "done":
+                    lane.final_eval()
                 lane.save(ckpt.LAST)
             if self.group is not None:
                 frames, total = lane.counters.frames, lane.s.total_frames

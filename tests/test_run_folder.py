@@ -1,0 +1,161 @@
+"""A run folder is held by one process, a new run never lands in an occupied one, a resume
+changes only what it may (and says so), divergence is a status of its own, and a damaged
+metrics file or budget is caught."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+from omegaconf import OmegaConf
+
+from sacrl import checkpoint as ckpt
+from sacrl import status as run_status
+from sacrl.errors import ConfigError, FolderInUse
+from sacrl.run import train
+from sacrl.rundir import RESUMES, held
+from tests.conftest import make_cfg, metrics_rows
+from tests.helpers import rows, sacrl
+
+
+def test_a_held_folder_refuses_a_second_holder_naming_the_first(tmp_path):
+    with held(tmp_path):
+        with pytest.raises(FolderInUse, match=f"pid {os.getpid()} on "):
+            with held(tmp_path):
+                pass
+    with held(tmp_path):  # released on exit
+        pass
+
+
+def test_a_killed_holder_leaves_no_stale_lock(tmp_path):
+    code = textwrap.dedent(
+        f"""
+        import time, pathlib
+        from sacrl.rundir import held
+        with held(pathlib.Path({str(tmp_path)!r})):
+            print("held", flush=True)
+            time.sleep(60)
+        """
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "held"
+    with pytest.raises(FolderInUse, match=f"pid {proc.pid} "):
+        with held(tmp_path):
+            pass
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    with held(tmp_path):  # the kernel dropped the dead process's lock
+        pass
+
+
+def test_a_second_process_on_a_running_folder_stops_and_leaves_it_alone(tmp_path):
+    run_dir = tmp_path / "run"
+    train(make_cfg(), run_dir)
+    before = (run_dir / "metrics.csv").read_bytes()
+    with held(run_dir):  # as a live run would
+        with pytest.raises(FolderInUse, match="in use by pid"):
+            train(make_cfg("total_frames=600", f"resume={run_dir}"), run_dir)
+    assert (run_dir / "metrics.csv").read_bytes() == before
+    assert run_status.read(run_dir)["status"] == "done"
+
+
+def test_a_new_run_refuses_an_occupied_folder(tmp_path):
+    train(make_cfg("seed=0"), tmp_path)
+    before = rows(tmp_path)
+    with pytest.raises(ConfigError, match="already holds a run: continue it with resume="):
+        train(make_cfg("seed=5", "algo.lr=1e-2"), tmp_path)
+    assert rows(tmp_path) == before
+    assert OmegaConf.load(tmp_path / "config.yaml").seed == 0
+
+
+@pytest.mark.parametrize("override", ["algo.lr=0.01", "seed=3", "buffer_size=500"])
+def test_a_resume_refuses_a_change_that_alters_results(tmp_path, override):
+    train(make_cfg(), tmp_path)
+    key = override.split("=")[0]
+    with pytest.raises(ConfigError, match=rf"^{key}=.* is invalid on resume"):
+        train(make_cfg(override, "total_frames=600", f"resume={tmp_path}"), tmp_path)
+    assert run_status.read(tmp_path)["status"] == "done"
+
+
+def test_a_mistyped_resume_leaves_a_finished_run_done(tmp_path):
+    train(make_cfg(), tmp_path)
+    with pytest.raises(ConfigError, match="algo.gamma"):
+        train(make_cfg("algo.gamma=5", f"resume={tmp_path}"), tmp_path)
+    assert run_status.read(tmp_path)["status"] == "done"
+
+
+def test_a_resume_records_what_it_changed(tmp_path):
+    train(make_cfg(), tmp_path)
+    train(make_cfg("total_frames=600", "eval_every=300", f"resume={tmp_path}"), tmp_path)
+    saved = OmegaConf.load(tmp_path / "config.yaml")
+    assert saved.total_frames == 600 and saved.eval_every == 300 and saved.resume is None
+    (entry,) = [json.loads(line) for line in (tmp_path / RESUMES).read_text().splitlines()]
+    assert entry["frames"] == 300
+    assert entry["changed"] == {"eval_every": [150, 300], "total_frames": [300, 600]}
+    assert ckpt.load(tmp_path / "ckpt" / ckpt.LAST)["counters"]["frames"] == 600
+
+
+def test_divergence_stops_the_run_as_diverged_and_writes_nan(tmp_path):
+    summary = train(make_cfg("algo.lr=inf", "ckpt_every=100"), tmp_path)
+    assert summary["status"] == "diverged"
+    status = run_status.read(tmp_path)
+    assert status["status"] == "diverged" and "not finite" in status["error"]
+    written = [r["train/loss_qvalue"] for r in metrics_rows(tmp_path)]
+    assert written and math.isnan(float(written[-1])) and written[-1] == "nan"
+    last = tmp_path / "ckpt" / ckpt.LAST
+    if last.exists():  # the last checkpoint kept is a finite one
+        state = ckpt.load(last)["algo"]
+        assert all(t.isfinite().all() for t in state["q"].values())
+
+
+def test_divergence_exits_with_its_own_code(tmp_path):
+    out = sacrl("total_frames=300", "init_random_frames=100", "algo.lr=inf",
+                "algo.hidden_sizes=[32,32]", "batch_size=32", "eval_every=0", "threads=1",
+                f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)  # fmt: skip
+    assert out.returncode == 4, out.stderr
+    assert "diverged" in out.stdout
+
+
+def test_a_truncated_last_line_of_metrics_is_not_a_row(tmp_path):
+    train(make_cfg(), tmp_path)
+    with open(tmp_path / "metrics.csv", "a") as f:
+        f.write("15")  # a process killed mid-write
+    train(make_cfg("total_frames=600", f"resume={tmp_path}"), tmp_path)
+    frames = [int(r["frames"]) for r in metrics_rows(tmp_path)]
+    assert 15 not in frames and frames == sorted(frames) and frames[-1] == 600
+
+
+def test_a_budget_that_is_not_whole_batches_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match=r"total_frames=1020.*stop at 1050; use 1000 or 1050"):
+        train(make_cfg("total_frames=1020"), tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+
+
+def test_the_final_policy_is_evaluated_at_the_budget(tmp_path):
+    train(make_cfg("total_frames=400", "eval_every=150"), tmp_path)
+    evals = [int(r["frames"]) for r in metrics_rows(tmp_path) if r["eval/return_mean"]]
+    assert evals == [150, 300, 400]
+
+
+def test_sighup_stops_like_sigterm_with_a_checkpoint(tmp_path):
+    from tests.conftest import TINY
+
+    run_dir = tmp_path / "run"
+    args = [*TINY, "total_frames=200000", "ckpt_every=0", f"hydra.run.dir={run_dir}"]
+    proc = subprocess.Popen([sys.executable, "-m", "sacrl", *args], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.time() + 120
+    while not (run_dir / "metrics.csv").exists() and time.time() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGHUP)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 3, stderr
+    assert run_status.read(run_dir)["status"] == "interrupted"
+    assert ckpt.load(run_dir / "ckpt" / ckpt.LAST)["counters"]["frames"] >= 100
