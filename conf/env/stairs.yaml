@@ -27,7 +27,10 @@ kwargs:
   reset_noise_scale: 0.1
 max_episode_steps: null
 # Step infos logged per episode: eval/stair_step = mean highest step reached (and
-# eval/stair_step_max the best episode), eval/reached_target = success rate.
+# eval/stair_step_max the best episode), eval/reached_target = success rate,
+# eval/torso_spread = mean over episodes of the spread of each episode's torso (x, y)
+# positions (RMS distance from their mean, m): how widely the ant explored (report 004).
 info_keys:
   stair_step: max
   reached_target: max
+  torso_spread: last

@@ -174,3 +174,56 @@ def test_torchrl_specs():
     env = make_env({"id": ENV_ID, "kwargs": {"n_steps": 4}}, seed=0)
     check_env_specs(env)
     assert env.observation_spec["observation"].shape[-1] == 30
+
+
+def spread(xs, ys) -> float:
+    """RMS distance of the points from their mean: sqrt(var x + var y)."""
+    return float(np.sqrt(np.var(xs) + np.var(ys)))
+
+
+def test_torso_spread_is_the_spread_of_the_episodes_torso_positions():
+    """info["torso_spread"], the exploration measure: over the reset position and every step's
+    so far, so the episode's last step (reduction ``last``) holds the whole episode's."""
+    env = AntStairsEnv()
+    _, info = env.reset(seed=0)
+    xs, ys = [info["x_position"]], [info["y_position"]]
+    assert info["torso_spread"] == 0.0
+    rng = np.random.default_rng(0)
+    for k in range(60):
+        if k == 30:
+            place(env, 1.5, 2.0, STAND)  # a jump, so the spread is not only the jitter
+        *_, info = env.step(rng.uniform(-1, 1, 8))
+        xs.append(info["x_position"])
+        ys.append(info["y_position"])
+        assert info["torso_spread"] == pytest.approx(spread(xs, ys), rel=1e-9, abs=1e-12)
+    assert info["torso_spread"] > 0.5
+    _, info = env.reset(seed=1)
+    assert info["torso_spread"] == 0.0  # a new episode starts over
+
+
+def test_snapshot_keeps_the_torso_spread():
+    env = AntStairsEnv()
+    env.reset(seed=0)
+    for action in np.random.default_rng(1).uniform(-1, 1, (20, 8)):
+        env.step(action)
+    state = env.get_snapshot()
+    *_, info = env.step(np.ones(8))
+    fresh = AntStairsEnv()
+    fresh.reset(seed=4)
+    fresh.set_snapshot(state)
+    *_, fresh_info = fresh.step(np.ones(8))
+    assert fresh_info["torso_spread"] == info["torso_spread"] > 0
+
+
+def test_torso_spread_is_an_info_key_of_the_stairs_config():
+    """conf/env/stairs.yaml lists it with reduction last: eval/torso_spread is the mean over
+    evaluation episodes of each episode's spread."""
+    from sacrl.evaluation import evaluate
+    from tests.conftest import make_cfg
+
+    cfg = make_cfg("env=stairs", "env.max_episode_steps=30")
+    assert cfg.env.info_keys.torso_spread == "last"
+    env = make_env(cfg.env, seed=0)
+    policy = lambda td: td.set("action", env.action_spec.rand())  # noqa: E731
+    stats = evaluate(env, policy, episodes=2, seed=0, info_keys=cfg.env.info_keys)
+    assert stats["eval/torso_spread"] > 0

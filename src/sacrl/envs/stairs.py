@@ -27,14 +27,17 @@ Episodes end when unhealthy (as Ant) and, with ``terminate_at_target``, at the t
 
 Info per step: ``stair_step`` (highest step the torso has been over this episode, 0 = not on
 the stairs yet, ``n_steps`` = top), ``reached_target`` (torso centre within
-``reach_threshold`` of the cube) and ``distance_to_target`` (the horizontal one above).
+``reach_threshold`` of the cube), ``distance_to_target`` (the horizontal one above) and
+``torso_spread``, a measure of exploration: the RMS distance of the torso's (x, y) positions
+visited so far this episode (the reset position included) from their mean,
+sqrt(var x + var y) in m, so an episode's last step gives the whole episode's spread.
 """
 
 from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gymnasium as gym
 import mujoco
@@ -111,6 +114,23 @@ class Stairs:
         return self.step_index(x, y) * self.rise
 
 
+@dataclass
+class Spread:
+    """Running spread of 2-D points (Welford): ``m2`` sums squared distances from the mean."""
+
+    n: int = 0
+    mean: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    m2: float = 0.0
+
+    def add(self, point: np.ndarray) -> float:
+        """Add a point; the RMS distance of all points so far from their mean."""
+        self.n += 1
+        delta = point - self.mean
+        self.mean = self.mean + delta / self.n
+        self.m2 += float(delta @ (point - self.mean))
+        return math.sqrt(max(self.m2, 0.0) / self.n)
+
+
 def build_spec(xml_file: str, stairs: Stairs, keep_floor: bool) -> mujoco.MjSpec:
     """The stock Ant model plus stairs, landing and target, edited through MjSpec."""
     spec = mujoco.MjSpec.from_file(xml_file)
@@ -178,6 +198,7 @@ class AntStairsEnv(AntEnv):
         self._reach_threshold = float(reach_threshold)
         self._terminate_at_target = bool(terminate_at_target)
         self._stair_step = 0
+        self._spread = Spread()
         ant_kwargs = dict(
             include_cfrc_ext_in_observation=include_cfrc_ext_in_observation,
             contact_cost_weight=contact_cost_weight,
@@ -242,12 +263,15 @@ class AntStairsEnv(AntEnv):
         return progress + penalty + healthy - ctrl_cost - contact_cost, info
 
     def get_snapshot(self) -> dict:
-        """MuJoCo state plus the episode's highest step, so a resumed episode reports the same."""
-        return {"mjdata": copy.copy(self.data), "stair_step": self._stair_step}
+        """MuJoCo state plus the episode's highest step and torso spread, so a resumed
+        episode reports the same."""
+        spread = copy.deepcopy(self._spread)
+        return {"mjdata": copy.copy(self.data), "stair_step": self._stair_step, "spread": spread}
 
     def set_snapshot(self, state: dict) -> None:
         mujoco.mj_copyData(self.data, self.model, state["mjdata"])
         self._stair_step = int(state["stair_step"])
+        self._spread = copy.deepcopy(state.get("spread", Spread()))  # older snapshots: none
 
     def step(self, action):
         distance_before = self.distance_to_target()
@@ -270,6 +294,7 @@ class AntStairsEnv(AntEnv):
             "stair_step": self._stair_step,
             "reached_target": self.reached_target(),
             "distance_to_target": self.distance_to_target(),
+            "torso_spread": self._spread.add(np.array([x, y])),
         }
 
     def _get_obs(self) -> np.ndarray:
@@ -277,6 +302,7 @@ class AntStairsEnv(AntEnv):
 
     def reset_model(self) -> np.ndarray:
         self._stair_step = 0
+        self._spread = Spread()
         return super().reset_model()
 
     def _get_reset_info(self) -> dict:
