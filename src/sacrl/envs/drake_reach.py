@@ -29,37 +29,28 @@ episode ends truncated and ``info["sim_failures"]`` counts the failures of this 
 pydrake is imported only when the env is built, so registering it costs nothing.
 
 Rendering (``render_mode="rgb_array"``, ``width``/``height`` in pixels, for ``sacrl.video``):
-Drake's own ``RenderEngineVtk`` with the EGL backend, a fixed offscreen ``ColorRenderCamera``.
-The route is Drake's renderer rather than a matplotlib stick figure because it works headless
-here (EGL needs no X display; the GLX backend fails without one, hence EGL named explicitly),
-draws the URDF's own link geometry with depth and shading, and is fast on the CPU (Mesa):
-about 7 ms a 320x240 frame and 17-20 ms a 480x360 one, measured on a 2-core machine busy
-with other work (the first frame of an env about 0.1-0.2 s more). It draws a second,
-kinematic-only plant of the same URDF (no dynamics, no reward: ``render`` copies the
-simulated joint positions into it), so the simulated diagram has no SceneGraph, hence no
-contact and no rendering cost in ``step``. The picture: the arm, a small blue sphere at the
-end effector, the goal as a small green sphere inside a translucent green sphere of radius
-``success_tolerance`` (the end-effector marker inside it = reached), and a grey floor.
-Without ``render_mode`` nothing of this is built.
+Drake's ``RenderEngineVtk`` through EGL, headless (``drake_render.py``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from sacrl.envs.drake_arm import (
+    EE_FRAME,
+    NUM_JOINTS,
+    PLAN_DURATION,
+    URDF_PATH,  # noqa: F401  (the arm's model, for tests and tools)
+    build_sim,
+    load_arm,
+)
+from sacrl.envs.drake_render import RENDER_HEIGHT, RENDER_WIDTH, Renderer
+
 ENV_ID = "sacrl/DrakeReach-v0"
-URDF_PATH = Path(__file__).parent / "assets" / "iiwa14.urdf"
-EE_FRAME = "iiwa_link_ee"
-NUM_JOINTS = 7
-PLAN_DURATION = 0.1  # s, one env step (report 002)
-TIME_STEP = 5e-3  # s, the discrete plant's step (FACTS: 5 ms worked)
-KP = 400.0  # FACTS: kp about 400 worked; kd makes it critically damped
 # rad: targets stop this far inside the joint limits (software limits, as on a real arm), so
 # the tracking overshoot of a fast move into a limit (up to 0.02 rad seen) stays inside them.
 LIMIT_MARGIN = 0.05
@@ -68,11 +59,6 @@ IK_TRIES = 5
 # An elbow-up posture with the end effector near the workspace centre, (0.62, 0, 0.42):
 # the IK posture cost pulls towards it and the first IK guess starts from it.
 NOMINAL_Q = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 1.0, 0.0])
-# Rendering: a fixed camera in front of the arm and to its right, aimed at the workspace.
-CAMERA_EYE = np.array([1.35, -1.05, 0.95])
-CAMERA_TARGET = np.array([0.3, 0.0, 0.4])
-CAMERA_FOV_Y = np.pi / 4  # rad
-RENDER_WIDTH, RENDER_HEIGHT = 480, 360
 
 
 def _require_pydrake() -> None:
@@ -83,166 +69,6 @@ def _require_pydrake() -> None:
         raise ImportError(
             "sacrl/DrakeReach-v0 needs pydrake, which is not installed: pip install 'sacrl[drake]'"
         ) from err
-
-
-@dataclass
-class _Sim:
-    """One diagram and its simulator; rebuilt whole after an integration failure."""
-
-    simulator: Any
-    plant: Any
-    plant_context: Any
-    plan: Any  # TrajectorySource: the desired [q, v] of the current 0.1 s plan
-    ee_frame: Any
-
-
-def load_arm(time_step: float = TIME_STEP, reflected_inertia: float = 0.0) -> Any:
-    """The arm alone in a finalized MultibodyPlant; without a scene graph (no contact).
-
-    The discrete plant keeps Drake's default SAP solver: it enforces the joint limits as
-    constraints (TAMSI's penalty limits let a fast wrist pass them by 0.26 rad; it is only
-    about 1.2 times faster here). ``reflected_inertia`` (kg m^2 at every joint) is for the
-    controller's model only, see ``_build_sim``.
-    """
-    from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import MultibodyPlant
-
-    plant = MultibodyPlant(time_step)
-    Parser(plant).AddModels(str(URDF_PATH))
-    for index in plant.GetJointActuatorIndices():
-        actuator = plant.get_mutable_joint_actuator(index)
-        actuator.set_default_gear_ratio(1.0)
-        actuator.set_default_rotor_inertia(reflected_inertia)
-    plant.Finalize()
-    return plant
-
-
-def _build_sim() -> _Sim:
-    """Ramp -> inverse dynamics (its own model of the arm) -> torque saturation -> plant."""
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.controllers import InverseDynamicsController
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import Saturation, TrajectorySource
-    from pydrake.trajectories import PiecewisePolynomial
-
-    builder = DiagramBuilder()
-    plant = builder.AddSystem(load_arm(TIME_STEP))
-    n = plant.num_velocities()
-    # SAP applies joint damping d implicitly, so a torque meets the inertia M + h d: for the
-    # light wrist (M ~ 1e-3, h d = 2.5e-3) that is 3.5 M and it lagged the plan 3.5 times
-    # more than the other joints. The controller's model carries h d as reflected inertia,
-    # which cancels that exactly in the discrete update.
-    joints = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices()]
-    damping = max(joint.default_damping_vector()[0] for joint in joints)  # 0.5 for all
-    model = load_arm(TIME_STEP, reflected_inertia=TIME_STEP * damping)
-    kp = np.full(n, KP)
-    controller = builder.AddSystem(
-        InverseDynamicsController(model, kp, np.zeros(n), 2.0 * np.sqrt(kp), False)
-    )
-    actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices()]
-    limit = np.array([actuator.effort_limit() for actuator in actuators])
-    saturation = builder.AddSystem(Saturation(-limit, limit))
-    hold = PiecewisePolynomial.FirstOrderHold([0.0, PLAN_DURATION], np.zeros((n, 2)))
-    plan = builder.AddSystem(TrajectorySource(hold, output_derivative_order=1))
-    builder.Connect(plant.get_state_output_port(), controller.get_input_port_estimated_state())
-    builder.Connect(plan.get_output_port(), controller.get_input_port_desired_state())
-    builder.Connect(controller.get_output_port_control(), saturation.get_input_port())
-    builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port())
-    simulator = Simulator(builder.Build())
-    root = simulator.get_mutable_context()
-    return _Sim(
-        simulator=simulator,
-        plant=plant,
-        plant_context=plant.GetMyMutableContextFromRoot(root),
-        plan=plan,
-        ee_frame=plant.GetFrameByName(EE_FRAME),
-    )
-
-
-def _look_at(eye: np.ndarray, target: np.ndarray) -> Any:
-    """Camera pose in the world; Drake's camera frame has +z forward, +x right, +y down."""
-    from pydrake.math import RigidTransform, RotationMatrix
-
-    forward = (target - eye) / np.linalg.norm(target - eye)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    right /= np.linalg.norm(right)
-    down = np.cross(forward, right)
-    return RigidTransform(RotationMatrix(np.column_stack([right, down, forward])), eye)
-
-
-class _Renderer:
-    """Offscreen RenderEngineVtk (EGL) view of a kinematic copy of the arm plus markers."""
-
-    def __init__(self, width: int, height: int, success_tolerance: float) -> None:
-        from pydrake.geometry import (
-            Box,
-            ClippingRange,
-            ColorRenderCamera,
-            LightParameter,
-            MakeRenderEngineVtk,
-            RenderCameraCore,
-            RenderEngineVtkParams,
-            Sphere,
-        )
-        from pydrake.math import RigidTransform
-        from pydrake.multibody.parsing import Parser
-        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-        from pydrake.multibody.tree import SpatialInertia
-        from pydrake.systems.framework import DiagramBuilder
-        from pydrake.systems.sensors import CameraInfo
-
-        if width <= 0 or height <= 0:
-            raise ValueError(f"width and height must be > 0: {width}, {height}")
-        builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-        (self._arm,) = Parser(plant).AddModels(str(URDF_PATH))
-        markers = plant.AddModelInstance("markers")
-        goal = plant.AddRigidBody("goal", markers, SpatialInertia.SolidSphereWithMass(1.0, 0.02))
-        plant.RegisterVisualGeometry(
-            goal, RigidTransform(), Sphere(0.02), "goal", np.array([0.1, 0.8, 0.1, 1.0])
-        )
-        plant.RegisterVisualGeometry(
-            goal, RigidTransform(), Sphere(success_tolerance), "goal_tolerance",
-            np.array([0.1, 0.8, 0.1, 0.25]),
-        )  # fmt: skip
-        plant.RegisterVisualGeometry(
-            plant.GetBodyByName(EE_FRAME), RigidTransform(), Sphere(0.045), "ee",
-            np.array([0.1, 0.3, 1.0, 1.0]),
-        )  # fmt: skip
-        plant.RegisterVisualGeometry(
-            plant.world_body(), RigidTransform([0.3, 0.0, -0.005]), Box(2.4, 2.4, 0.01),
-            "floor", np.array([0.85, 0.85, 0.8, 1.0]),
-        )  # fmt: skip
-        plant.Finalize()
-        # A headlight plus a light from above, so the floor is not dark at a grazing angle.
-        lights = [
-            LightParameter(type="directional", frame="camera", direction=[0, 0, 1], intensity=0.6),
-            LightParameter(
-                type="directional", frame="world", direction=[0.3, 0.4, -1], intensity=0.6
-            ),
-        ]
-        params = RenderEngineVtkParams(backend="EGL", lights=lights)
-        scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(params))
-        self._diagram = builder.Build()
-        self._context = self._diagram.CreateDefaultContext()
-        self._plant, self._scene_graph, self._goal = plant, scene_graph, goal
-        self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
-        self._sg_context = scene_graph.GetMyContextFromRoot(self._context)
-        core = RenderCameraCore(
-            "vtk", CameraInfo(int(width), int(height), CAMERA_FOV_Y), ClippingRange(0.05, 10.0),
-            RigidTransform(),
-        )  # fmt: skip
-        self._camera = ColorRenderCamera(core, False)
-        self._X_WC = _look_at(CAMERA_EYE, CAMERA_TARGET)
-
-    def render(self, q: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        from pydrake.math import RigidTransform
-
-        self._plant.SetPositions(self._plant_context, self._arm, q)
-        self._plant.SetFreeBodyPose(self._plant_context, self._goal, RigidTransform(goal))
-        query = self._scene_graph.get_query_output_port().Eval(self._sg_context)
-        image = query.RenderColorImage(self._camera, self._scene_graph.world_frame_id(), self._X_WC)
-        return np.ascontiguousarray(np.asarray(image.data)[..., :3], dtype=np.uint8)
 
 
 class DrakeReachEnv(gym.Env):
@@ -279,7 +105,7 @@ class DrakeReachEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2 * NUM_JOINTS + 6,), np.float64)
         self.sim_failures = 0
-        self._sim = _build_sim()
+        self._sim = build_sim()
         self._ik_plant = load_arm(0.0)
         self._q_low = self._sim.plant.GetPositionLowerLimits() + LIMIT_MARGIN
         self._q_high = self._sim.plant.GetPositionUpperLimits() - LIMIT_MARGIN
@@ -292,7 +118,7 @@ class DrakeReachEnv(gym.Env):
         self.render_mode = render_mode
         self._renderer = None
         if render_mode == "rgb_array":
-            self._renderer = _Renderer(width, height, self.success_tolerance)
+            self._renderer = Renderer(width, height, self.success_tolerance)
 
     def render(self) -> np.ndarray | None:
         """The current pose as an (height, width, 3) uint8 image; None without render_mode."""
@@ -419,7 +245,7 @@ class DrakeReachEnv(gym.Env):
         if not self._advance(t0 + PLAN_DURATION):
             # Rebuild, not reset (report 002), and resume from the last good configuration.
             self.sim_failures += 1
-            self._sim = _build_sim()
+            self._sim = build_sim()
             self._place(np.clip(q0, self._q_low, self._q_high), t0)
             reward, info = self._score()
             return self._obs(), reward, False, True, info
