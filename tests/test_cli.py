@@ -91,3 +91,27 @@ def test_wheel_carries_conf_and_runs_from_it(tmp_path):
     out = sacrl("env=ant", "--cfg", "job", cwd=elsewhere, env=env)
     assert out.returncode == 0, out.stderr
     assert "id: sacrl/AntLegs-v0" in out.stdout
+
+
+def test_two_runs_started_in_the_same_second_get_their_own_folders(tmp_path):
+    procs = [
+        subprocess.Popen([sys.executable, "-m", "sacrl", *TINY, f"seed={s}"], cwd=tmp_path,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for s in (1, 2)
+    ]  # fmt: skip
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [err for _, err in outs]
+    folders = [Path(out.split("results in")[-1].strip()) for out, _ in outs]
+    assert folders[0] != folders[1]
+    for folder, seed in zip(folders, (1, 2), strict=True):
+        assert f"seed: {seed}\n" in (folder / "config.yaml").read_text()
+
+
+def test_the_log_is_plain_text_and_names_the_seed_and_folder_first(tmp_path):
+    out = sacrl(*TINY, "seed=7", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "\033[" not in out.stdout + out.stderr  # no ANSI colour codes from TorchRL
+    assert out.stdout.splitlines()[0].startswith("sacrl: run folder ")
+    run_dir = Path(out.stdout.split("results in")[-1].strip())
+    log = (run_dir / "app.log").read_text()
+    assert "\033[" not in log and "seed 7, frames 150: eval return" in log

@@ -65,3 +65,14 @@ def test_env_at_a_checkpoint_has_the_legs_disabled_only_after_the_switch():
     assert env_at(env, {"frames": 1000, "episodes": 0})["kwargs"]["disabled_legs"] == [1]
     start = make_cfg("env=ant_3leg").env  # disabled from the start
     assert env_at(start, {"frames": 0, "episodes": 0})["kwargs"]["disabled_legs"] == [1]
+
+
+def test_help_prints_the_usage_instead_of_taking_it_for_a_run_folder(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "sacrl.evaluate", "--help"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert out.returncode == 0 and "usage" not in out.stderr
+    assert "python -m sacrl.evaluate" in out.stdout and "episodes" in out.stdout
+    assert not (tmp_path / "--help").exists()

@@ -159,3 +159,130 @@ def test_sighup_stops_like_sigterm_with_a_checkpoint(tmp_path):
     assert proc.returncode == 3, stderr
     assert run_status.read(run_dir)["status"] == "interrupted"
     assert ckpt.load(run_dir / "ckpt" / ckpt.LAST)["counters"]["frames"] >= 100
+
+
+def _damage(path, how: str) -> None:
+    data = bytearray(path.read_bytes())
+    if how == "truncated":
+        data = data[: len(data) // 2]
+    elif how == "garbage":
+        data = bytearray(b"not a checkpoint" * 100)
+    else:  # one flipped bit in the last quarter (tensor data)
+        data[len(data) * 3 // 4] ^= 0x10
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("how", ["truncated", "garbage", "bit"])
+def test_a_damaged_checkpoint_is_found_and_the_previous_one_used(tmp_path, how):
+    train(make_cfg("ckpt_every=100", "total_frames=350"), tmp_path)  # 100, 200, 300, 350
+    last, prev = tmp_path / "ckpt" / ckpt.LAST, tmp_path / "ckpt" / ckpt.PREV
+    assert ckpt.load(prev)["counters"]["frames"] == 300
+    _damage(last, how)
+    with pytest.raises(ckpt.DamagedCheckpoint, match="last.pt is damaged"):
+        ckpt.load(last)
+    train(make_cfg("ckpt_every=100", "total_frames=400", f"resume={tmp_path}"), tmp_path)
+    frames = [int(r["frames"]) for r in metrics_rows(tmp_path)]
+    assert frames == sorted(frames) and frames[-1] == 400  # rows after 300 were redone
+    assert ckpt.load(last)["counters"]["frames"] == 400
+
+
+def test_both_checkpoints_damaged_stop_with_one_line(tmp_path):
+    train(make_cfg("ckpt_every=100"), tmp_path)
+    for name in (ckpt.LAST, ckpt.PREV):
+        _damage(tmp_path / "ckpt" / name, "truncated")
+    out = sacrl(f"resume={tmp_path}", "total_frames=400", cwd=tmp_path)
+    assert out.returncode == 2
+    assert "last.pt is damaged" in out.stderr and "prev.pt is damaged" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_a_checkpoint_written_before_checksums_still_loads(tmp_path):
+    import torch
+
+    torch.save({"counters": {"frames": 7}}, tmp_path / "old.pt")
+    assert ckpt.load(tmp_path / "old.pt")["counters"]["frames"] == 7
+
+
+def test_a_lost_checkpoint_does_not_restart_over_the_metrics(tmp_path):
+    import shutil
+
+    train(make_cfg(), tmp_path)
+    shutil.rmtree(tmp_path / "ckpt")
+    before = (tmp_path / "metrics.csv").read_bytes()
+    with pytest.raises(ConfigError, match="metrics up to frame 300 but no checkpoint"):
+        train(make_cfg("total_frames=600", f"resume={tmp_path}"), tmp_path)
+    assert (tmp_path / "metrics.csv").read_bytes() == before
+
+
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split()]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc and pgrep")
+def test_es_workers_die_with_a_killed_parent(tmp_path):
+    args = ["algo=es", "env=reacher", "algo.population=8", "algo.workers=2",
+            "total_frames=100000000", "eval_every=0", "threads=1", "progress=false",
+            f"hydra.run.dir={tmp_path / 'run'}"]  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "sacrl", *args], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline = time.time() + 120
+    while len(_children(proc.pid)) < 2 and time.time() < deadline:
+        time.sleep(0.2)
+    workers = _children(proc.pid)
+    assert len(workers) >= 2
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    deadline = time.time() + 20
+    while any(_alive(w) for w in workers) and time.time() < deadline:
+        time.sleep(0.2)
+    assert not any(_alive(w) for w in workers)
+
+
+def test_a_run_killed_before_its_config_was_written_resumes(tmp_path):
+    """Hydra writes .hydra/config.yaml before any of sacrl's work: resume= starts from it."""
+    run_dir = tmp_path / "run"
+    (run_dir / ".hydra").mkdir(parents=True)
+    OmegaConf.save(make_cfg(), run_dir / ".hydra" / "config.yaml")
+    out = sacrl(f"resume={run_dir}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "done after 300 frames" in out.stdout and (run_dir / "config.yaml").exists()
+
+
+def test_ctrl_c_while_starting_up_ends_with_one_line(tmp_path):
+    from tests.conftest import TINY
+
+    proc = subprocess.Popen([sys.executable, "-m", "sacrl", *TINY], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    time.sleep(0.5)  # the imports take seconds
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 3
+    assert "Traceback" not in stderr and len(stderr.strip().splitlines()) <= 2, stderr
+
+
+def test_a_full_disk_leaves_no_partial_checkpoint(tmp_path, monkeypatch):
+    import errno
+
+    ckpt.save_atomic({"counters": {"frames": 1}}, tmp_path / ckpt.LAST, keep_previous=True)
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)
+    with pytest.raises(OSError, match="No space"):
+        ckpt.save_atomic({"counters": {"frames": 2}}, tmp_path / ckpt.LAST, keep_previous=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [ckpt.LAST]
+    assert ckpt.load(tmp_path / ckpt.LAST)["counters"]["frames"] == 1
+    monkeypatch.undo()
+    run_status.write(tmp_path, "running")
+    monkeypatch.setattr(run_status, "write", lambda *a, **k: full(0))
+    run_status.write_failure(tmp_path, OSError(errno.ENOSPC, "full"))  # no second error

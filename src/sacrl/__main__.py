@@ -1,10 +1,20 @@
-"""``python -m sacrl [overrides]``: the Hydra entry point."""
+"""``python -m sacrl [overrides]``: the Hydra entry point. Ctrl-C at any moment, while the
+imports load too, ends with one line (exit 3, as an interrupted run)."""
 
 from __future__ import annotations
 
 import sys
 
-from sacrl.app import main
+
+def main() -> int:
+    try:
+        from sacrl.app import main as app_main
+
+        return app_main()
+    except KeyboardInterrupt:
+        print("sacrl: interrupted", file=sys.stderr)
+        return 3
+
 
 if __name__ == "__main__":
     sys.exit(main())

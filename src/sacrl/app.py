@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import errno
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -27,6 +29,9 @@ def config_dir() -> str:
 OmegaConf.register_new_resolver(
     "sacrl_run_dir", lambda resume, default: resume or default, replace=True
 )
+# Part of the default run folder name: runs started in the same second on one host get
+# different folders (a process id is unique among the processes running on a host).
+OmegaConf.register_new_resolver("sacrl_unique", lambda: str(os.getpid()), replace=True)
 OmegaConf.register_new_resolver(
     "sacrl_hydra_subdir", lambda resume: None if resume else ".hydra", replace=True
 )
@@ -34,9 +39,9 @@ OmegaConf.register_new_resolver(
 
 def resumed_config(run_dir: Path, overrides: list[str]) -> DictConfig:
     """The saved config of ``run_dir`` with the command line's value overrides on top."""
-    saved = run_dir / "config.yaml"
-    if not saved.exists():
-        raise ConfigError(f"resume={run_dir} is invalid: no config.yaml there")
+    from sacrl.rundir import saved_config
+
+    saved = saved_config(run_dir)
     extra = [o for o in overrides if not o.startswith("resume=")]
     for item in extra:
         key = item.split("=", 1)[0]
@@ -80,8 +85,17 @@ def grid_identity(cfg: DictConfig) -> None:
             wandb.name = wandb.get("name") or (",".join(overrides) or f"job{hc.job.num}")
 
 
+def quiet_torchrl() -> None:
+    """TorchRL logs INFO lines with ANSI colour codes to stdout: they land in log files and
+    cut through the progress bar. Warnings stay; RL_LOGGING_LEVEL=INFO brings the rest."""
+    if "RL_LOGGING_LEVEL" not in os.environ:
+        logging.getLogger("torchrl").setLevel(logging.WARNING)
+
+
 def _job(cfg: DictConfig) -> dict:
     from sacrl import run
+
+    quiet_torchrl()
 
     if cfg.resume:
         run_dir = Path(cfg.resume)
@@ -113,6 +127,12 @@ def _hydra_main(cfg: DictConfig) -> None:
         if in_grid():
             raise  # Hydra records the failed job and runs the rest of the grid
         sys.exit(EXIT["config"])
+    except OSError as err:
+        if err.errno != errno.ENOSPC or in_grid():
+            raise
+        print(f"sacrl: error: no space left on device ({err.filename or 'a write'}); "
+              "free some and continue with resume=", file=sys.stderr)  # fmt: skip
+        sys.exit(EXIT["failed"])
     if not in_grid() and summary["status"] != "done":
         sys.exit(EXIT[summary["status"]])  # interrupted 3, diverged 4
 

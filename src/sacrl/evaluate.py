@@ -41,6 +41,9 @@ DEFAULTS = {
 
 
 def parse_args(argv: list[str]) -> tuple[Path, dict]:
+    if argv and argv[0] in ("-h", "--help"):
+        print(__doc__.strip())
+        raise SystemExit(0)
     if not argv or "=" in argv[0]:
         raise ConfigError("usage: python -m sacrl.evaluate <run_dir> [key=value ...]")
     options = dict(DEFAULTS)

@@ -23,7 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 from sacrl import checkpoint as ckpt
 from sacrl.errors import ConfigError, FolderInUse
 from sacrl.loggers import make_loggers
-from sacrl.metrics import MetricsFile
+from sacrl.metrics import MetricsFile, read_metrics
 from sacrl.progress import Progress
 
 log = logging.getLogger("sacrl")
@@ -41,6 +41,7 @@ class Sink:
         self.bar = Progress(cfg.total_frames, initial_frames, cfg.get("progress", "auto"))
         self.last_eval: float | None = None
         self.video_dir = run_dir / "videos" if cfg.get("eval_video") else None
+        self.seed = cfg.seed  # named on each evaluation line: K seeds share one log
         self.video_seed = cfg.seed + EVAL_SEED_OFFSET
 
     def row(self, row: dict) -> None:
@@ -50,8 +51,8 @@ class Sink:
         if "eval/return_mean" in row:
             self.last_eval = row["eval/return_mean"]
             msg = (
-                f"frames {row['frames']}: eval return {row['eval/return_mean']:.2f} "
-                f"+- {row['eval/return_std']:.2f}"
+                f"seed {self.seed}, frames {row['frames']}: eval return "
+                f"{row['eval/return_mean']:.2f} +- {row['eval/return_std']:.2f}"
             )
             if self.bar.bar is not None:
                 self.bar.bar.write(msg)
@@ -116,9 +117,24 @@ def prepare_run(cfg: DictConfig, run_dir: str | Path) -> tuple[Path, dict | None
         OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
     set_threads(cfg.get("threads"))
     seed_everything(cfg.seed)
-    last = run_dir / "ckpt" / ckpt.LAST
-    state = ckpt.load(last) if last.exists() else None
+    state = ckpt.load_last(run_dir / "ckpt")
+    if state is None:
+        _refuse_lost_checkpoint(run_dir)
     return run_dir, state, Sink(run_dir, cfg, state["counters"]["frames"] if state else 0)
+
+
+def _refuse_lost_checkpoint(run_dir: Path) -> None:
+    """Metrics that record training without a checkpoint to continue from: starting again
+    from frame 0 would write a second run over the first one's rows."""
+    metrics = run_dir / "metrics.csv"
+    if not metrics.exists():
+        return
+    frames = [int(r["frames"]) for r in read_metrics(metrics) if (r.get("frames") or "").isdigit()]
+    if frames and max(frames) > 0:
+        raise ConfigError(
+            f"{run_dir} has metrics up to frame {max(frames)} but no checkpoint in ckpt/ to "
+            "continue from; move metrics.csv away to start it over, or use a new folder"
+        )
 
 
 def init_from(algo, path: str | Path) -> Path:
@@ -132,7 +148,7 @@ def init_from(algo, path: str | Path) -> Path:
     try:
         file = ckpt.find_checkpoint(path)
         state = ckpt.load(file)
-    except (FileNotFoundError, OSError, RuntimeError) as err:
+    except (FileNotFoundError, OSError, RuntimeError, ckpt.DamagedCheckpoint) as err:
         raise ConfigError(f"init_from={str(path)!r} is invalid: {err}") from None
     if not isinstance(state, dict) or "algo" not in state:
         raise ConfigError(f"init_from={str(path)!r} is invalid: {file} holds no algo state")
@@ -201,12 +217,19 @@ def _flat(cfg) -> dict[str, Any]:
     return out
 
 
+def saved_config(run_dir: Path) -> Path:
+    """A run's config.yaml; for a run killed before it wrote one, Hydra's copy of the
+    composed config (``.hydra/config.yaml``, written before any of sacrl's work)."""
+    for path in (run_dir / "config.yaml", run_dir / ".hydra" / "config.yaml"):
+        if path.exists():
+            return path
+    raise ConfigError(f"resume={run_dir} is invalid: no config.yaml there")
+
+
 def resume_changes(run_dir: Path, cfg: DictConfig) -> dict[str, tuple[Any, Any]]:
     """The keys ``cfg`` changes against the folder's config.yaml, {key: (old, new)}; a change
     outside ``RESUMABLE`` stops the resume with one line naming the key."""
-    saved = run_dir / "config.yaml"
-    if not saved.exists():
-        raise ConfigError(f"resume={run_dir} is invalid: no config.yaml there")
+    saved = saved_config(run_dir)
     old, new = _flat(OmegaConf.load(saved)), _flat(cfg)
     changes = {k: (old.get(k), new.get(k)) for k in old.keys() | new.keys()}
     changes = {k: v for k, v in sorted(changes.items()) if v[0] != v[1]}

@@ -25,9 +25,14 @@ def write(run_dir: str | Path, status: str, **fields) -> None:
 
 
 def write_failure(run_dir: str | Path, err: BaseException) -> None:
+    """Best effort: with the disk full this write fails too, and the error that stopped the
+    run is the one to report."""
     kind = "interrupted" if isinstance(err, KeyboardInterrupt) else "failed"
     tb = "".join(traceback.format_exception(type(err), err, err.__traceback__))
-    write(run_dir, kind, error=f"{type(err).__name__}: {err}", traceback=tb[-8000:])
+    try:
+        write(run_dir, kind, error=f"{type(err).__name__}: {err}", traceback=tb[-8000:])
+    except OSError:
+        Path(run_dir, FILE + ".tmp").unlink(missing_ok=True)
 
 
 def read(run_dir: str | Path) -> dict | None:

@@ -210,6 +210,13 @@ def validate_eval_schedule(cfg: DictConfig, es: bool) -> None:
         return
     k, pop, steps = cfg.algo.eval_every_generations, cfg.algo.population, episode_limit(cfg.env)
     most = pop * steps  # frames of a generation whose episodes all run to the time limit
+    _check(
+        total >= most,
+        "total_frames",
+        total,
+        f"smaller than one generation: a generation takes up to algo.population {pop} x "
+        f"{steps} max episode steps = {most} frames, and the run would not stop before one",
+    )
     estimate, at_most = -(-total // most), -(-total // pop)  # ceil: the last may run over
     _check(
         k <= estimate,

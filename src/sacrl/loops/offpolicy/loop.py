@@ -187,7 +187,7 @@ class Lane:
     def save(self, name: str) -> None:
         state = self.state_dict()
         check_finite(state["algo"], self.counters.frames)  # keep the last finite checkpoint
-        ckpt.save_atomic(state, self.ckpt_dir / name)
+        ckpt.save_atomic(state, self.ckpt_dir / name, keep_previous=name == ckpt.LAST)
 
 
 class OffPolicyLoop:
