@@ -99,3 +99,14 @@ def test_the_stairs_es_preset_evaluates_for_at_least_100_generations():
     assert cfg.total_frames // frames_per_generation >= cfg.algo.eval_every_generations > 0
     with pytest.raises(ConfigError, match="algo.eval_every_generations=10"):
         validate(make_cfg("+experiment=stairs_es", "total_frames=1000000", tiny=False))
+
+
+def test_an_es_budget_below_one_generation_is_refused_saying_what_one_takes(tmp_path):
+    """6 members x 50 steps: a generation takes up to 300 frames; 1000 frames of ES at
+    population 256 on Ant ran 239,614 frames once, and never evaluated."""
+    with pytest.raises(ConfigError) as err:
+        train(make_cfg(*ES, "total_frames=200", "algo.eval_every_generations=0"), tmp_path / "r")
+    message = str(err.value)
+    assert message.startswith("total_frames=200 is invalid: smaller than one generation")
+    assert "300 frames" in message
+    assert not (tmp_path / "r").exists()
