@@ -260,3 +260,100 @@ def test_video_record_writes_an_mp4_of_the_episode(tmp_path) -> None:
     video = iio.imread(path)
     assert video.shape == (steps + 1, H, W, 3) and video.dtype == np.uint8
     assert np.abs(video[-1].astype(int) - video[0]).mean() > 0.5  # the arm moved
+
+
+# Report 002's metric and task: terminate_on_success, mean_distance, min_goal_distance.
+def test_success_terminates_only_with_terminate_on_success() -> None:
+    for terminate in (True, False):
+        env = DrakeReachEnv(terminate_on_success=terminate)
+        env.reset(seed=14)
+        env.goal = env.ee_position()  # at the goal: the next (still) step is a success
+        _, _, terminated, truncated, info = env.step(np.zeros(7))
+        assert info["is_success"] and terminated == terminate and not truncated
+
+
+def test_mean_distance_is_the_mean_over_the_episodes_steps(env) -> None:
+    """info["mean_distance"] after step t is the mean of the t distances after each step, so
+    the episode's last step gives report 002's metric (-return / steps for reward -distance)."""
+    _, info = env.reset(seed=15)
+    assert info["mean_distance"] == info["distance"]  # no step yet: the distance now
+    distances, rewards = [], []
+    for action in np.random.default_rng(15).uniform(-1, 1, (8, 7)):
+        _, reward, _, _, info = env.step(action)
+        distances.append(info["distance"])
+        rewards.append(reward)
+        assert info["mean_distance"] == pytest.approx(np.mean(distances), rel=1e-12)
+    assert info["mean_distance"] == pytest.approx(-np.mean(rewards), rel=1e-12)
+    _, info = env.reset(seed=16)
+    _, _, _, _, info = env.step(np.zeros(7))
+    assert info["mean_distance"] == info["distance"]  # a new episode starts over
+
+
+HARD = dict(workspace_low=(0.3, -0.6, 0.15), workspace_high=(0.6, 0.6, 0.7))
+
+
+def test_goals_lie_at_least_min_goal_distance_from_the_start() -> None:
+    env = DrakeReachEnv(min_goal_distance=0.9, **HARD)
+    for seed in range(8):
+        env.reset(seed=seed)
+        assert np.linalg.norm(env.goal - env.start_position) > 0.9
+        assert np.all(env.goal >= env.workspace_low) and np.all(env.goal <= env.workspace_high)
+    with pytest.raises(ValueError, match="min_goal_distance"):
+        DrakeReachEnv(min_goal_distance=0.8)  # the default box's diagonal is 0.78 m
+
+
+def test_the_report_preset_is_the_hard_task_with_report_002s_td3() -> None:
+    """conf/experiment/drake_reach_report.yaml: drake_td3's TD3, every episode its 75 steps,
+    goals 0.9 m from the start in the wide box the random-policy measurement used."""
+    from tests.conftest import make_cfg
+
+    cfg = make_cfg("+experiment=drake_reach_report", tiny=False)
+    td3 = make_cfg("+experiment=drake_td3", tiny=False)
+    assert cfg.algo == td3.algo and cfg.total_frames == td3.total_frames
+    kwargs = cfg.env.kwargs
+    assert kwargs.terminate_on_success is False and cfg.env.max_episode_steps == 75
+    assert kwargs.min_goal_distance == 0.9
+    assert (tuple(kwargs.workspace_low), tuple(kwargs.workspace_high)) == (
+        HARD["workspace_low"],
+        HARD["workspace_high"],
+    )
+    assert cfg.env.info_keys == {"is_success": "max", "distance": "last", "mean_distance": "last"}
+    default = make_cfg("env=drake_reach", tiny=False).env.kwargs
+    assert default.terminate_on_success is True and default.min_goal_distance is None
+
+
+def test_the_report_preset_logs_report_002s_metric(tmp_path) -> None:
+    from sacrl.metrics import read_metrics
+    from sacrl.run import train
+    from tests.conftest import make_cfg
+
+    cfg = make_cfg("+experiment=drake_reach_report", "env.max_episode_steps=20")
+    assert train(cfg, tmp_path)["status"] == "done"
+    evals = [r for r in read_metrics(tmp_path / "metrics.csv") if r["eval/return_mean"]]
+    for row in evals:  # episodes of 20 steps: the return is minus 20 mean distances
+        mean_distance = float(row["eval/mean_distance"])
+        assert mean_distance == pytest.approx(-float(row["eval/return_mean"]) / 20, rel=1e-5)
+        assert float(row["eval/length_mean"]) == 20 and row["eval/is_success_max"] != ""
+
+
+def random_success_rate(episodes: int, **kwargs) -> float:
+    """Uniform random actions for 75 steps from seeded resets; success = the end effector came
+    within success_tolerance at some step."""
+    env = DrakeReachEnv(terminate_on_success=False, **kwargs)
+    rng, hits = np.random.default_rng(0), 0
+    for episode in range(episodes):
+        env.reset(seed=episode)
+        reached = False
+        for _ in range(75):
+            reached |= bool(env.step(rng.uniform(-1, 1, 7))[4]["is_success"])
+        hits += reached
+    return hits / episodes
+
+
+@pytest.mark.slow
+def test_a_random_policy_rarely_solves_the_report_task() -> None:
+    """The measurement behind drake_reach_report.yaml's comment, on 200 seeded episodes
+    (about 40 s): 1.5% (3 of 200) on the report task, 19% on the default task (the preset
+    cites 1.6% and 2.5% of 1000 and 600 other seeded episodes, and 24% of 800)."""
+    assert random_success_rate(200, min_goal_distance=0.9, **HARD) < 0.05
+    assert random_success_rate(200) > 0.15

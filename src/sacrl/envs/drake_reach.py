@@ -20,11 +20,19 @@ not learn a subtraction; the absolute goal is ``ee + (goal - ee)``, nothing is l
 
 Reset samples a start end-effector position in a box in front of the arm (report 002 gives no
 numbers; ours is 0.4-0.7 m ahead, +-0.3 m across, 0.2-0.6 m high, well inside the 0.95 m reach
-from the shoulder), solves inverse kinematics for it and samples a goal in the same box at
-least ``success_tolerance`` away. Reward: ``-distance`` (``-distance**2`` with
-``squared_distance``); the episode terminates within ``success_tolerance``. A simulator that
-fails to integrate is rebuilt from scratch (report 002: resetting it is not enough), the
-episode ends truncated and ``info["sim_failures"]`` counts the failures of this env.
+from the shoulder), solves inverse kinematics for it and samples a goal in the same box more
+than ``min_goal_distance`` away (default ``success_tolerance``; a start with no such goal in
+``GOAL_TRIES`` draws is drawn again). Reward: ``-distance`` (``-distance**2`` with
+``squared_distance``); with ``terminate_on_success`` (the default) the episode terminates
+within ``success_tolerance``, without it every episode runs to the time limit (report 002's
+75 steps). A simulator that fails to integrate is rebuilt from scratch (report 002: resetting
+it is not enough), the episode ends truncated and ``info["sim_failures"]`` counts the failures
+of this env.
+
+Info: ``distance`` (now), ``is_success`` (within ``success_tolerance`` now), ``sim_failures``
+and ``mean_distance``, the mean of the distances after each step of the episode so far (the
+current distance before the first step): at the episode's last step, report 002's metric,
+minus the return over the steps for the plain-distance reward.
 
 pydrake is imported only when the env is built, so registering it costs nothing.
 
@@ -59,6 +67,7 @@ IK_TRIES = 5
 # An elbow-up posture with the end effector near the workspace centre, (0.62, 0, 0.42):
 # the IK posture cost pulls towards it and the first IK guess starts from it.
 NOMINAL_Q = np.array([0.0, 0.6, 0.0, -1.4, 0.0, 1.0, 0.0])
+GOAL_TRIES = 100  # goal draws for one start before the start is drawn again
 
 
 def _require_pydrake() -> None:
@@ -84,6 +93,8 @@ class DrakeReachEnv(gym.Env):
         workspace_low: Sequence[float] = (0.4, -0.3, 0.2),
         workspace_high: Sequence[float] = (0.7, 0.3, 0.6),
         respect_velocity_limits: bool = True,
+        terminate_on_success: bool = True,
+        min_goal_distance: float | None = None,
         render_mode: str | None = None,
         width: int = RENDER_WIDTH,
         height: int = RENDER_HEIGHT,
@@ -91,17 +102,15 @@ class DrakeReachEnv(gym.Env):
         _require_pydrake()
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        if max_val <= 0 or success_tolerance <= 0:
-            raise ValueError(
-                f"max_val, success_tolerance must be > 0: {max_val}, {success_tolerance}"
-            )
         self.max_val = float(max_val)
         self.success_tolerance = float(success_tolerance)
         self.squared_distance = bool(squared_distance)
+        self.terminate_on_success = bool(terminate_on_success)
         self.workspace_low = np.asarray(workspace_low, dtype=np.float64)
         self.workspace_high = np.asarray(workspace_high, dtype=np.float64)
-        if self.workspace_low.shape != (3,) or np.any(self.workspace_low >= self.workspace_high):
-            raise ValueError("workspace_low/high must be 3 values with low < high")
+        far = success_tolerance if min_goal_distance is None else min_goal_distance
+        self.min_goal_distance = float(far)
+        self._check_settings()
         self.action_space = gym.spaces.Box(-1.0, 1.0, (NUM_JOINTS,), np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2 * NUM_JOINTS + 6,), np.float64)
         self.sim_failures = 0
@@ -114,11 +123,27 @@ class DrakeReachEnv(gym.Env):
             self._dq_cap = self._sim.plant.GetVelocityUpperLimits() * PLAN_DURATION
         self.start_position = np.zeros(3)
         self.goal = np.zeros(3)
+        self._distance_sum, self._steps = 0.0, 0  # this episode's, for mean_distance
         self._fail_next: str | None = None
         self.render_mode = render_mode
         self._renderer = None
         if render_mode == "rgb_array":
             self._renderer = Renderer(width, height, self.success_tolerance)
+
+    def _check_settings(self) -> None:
+        if self.max_val <= 0 or self.success_tolerance <= 0:
+            raise ValueError(
+                f"max_val, success_tolerance must be > 0: {self.max_val}, {self.success_tolerance}"
+            )
+        low, high = self.workspace_low, self.workspace_high
+        if low.shape != (3,) or np.any(low >= high):
+            raise ValueError("workspace_low/high must be 3 values with low < high")
+        diagonal = float(np.linalg.norm(high - low))
+        if not 0 <= self.min_goal_distance < 0.9 * diagonal:  # else hardly a pair is that far
+            raise ValueError(
+                f"min_goal_distance must be in [0, {0.9 * diagonal:.3f}) (0.9 x the workspace "
+                f"diagonal), got {self.min_goal_distance}"
+            )
 
     def render(self) -> np.ndarray | None:
         """The current pose as an (height, width, 3) uint8 image; None without render_mode."""
@@ -144,13 +169,18 @@ class DrakeReachEnv(gym.Env):
         q, v = plant.GetPositions(context), plant.GetVelocities(context)
         return np.concatenate([q, v, ee, self.goal - ee])
 
-    def _score(self) -> tuple[float, dict[str, Any]]:
+    def _score(self, stepped: bool = True) -> tuple[float, dict[str, Any]]:
+        """Reward and info now; ``stepped``: after a step, which mean_distance counts."""
         distance = float(np.linalg.norm(self.goal - self.ee_position()))
         reward = -(distance**2) if self.squared_distance else -distance
+        if stepped:
+            self._distance_sum += distance
+            self._steps += 1
         info = {
             "distance": distance,
             "is_success": distance < self.success_tolerance,
             "sim_failures": self.sim_failures,
+            "mean_distance": self._distance_sum / self._steps if self._steps else distance,
         }
         return reward, info
 
@@ -207,12 +237,23 @@ class DrakeReachEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        self.start_position = self._sample_workspace()
-        self._place(self.solve_ik(self.start_position))
-        self.goal = self._sample_workspace()
-        while np.linalg.norm(self.goal - self.start_position) <= self.success_tolerance:
-            self.goal = self._sample_workspace()
-        return self._obs(), self._score()[1]
+        goal = None
+        while goal is None:
+            self.start_position = self._sample_workspace()
+            self._place(self.solve_ik(self.start_position))
+            goal = self._sample_goal(self.start_position)
+        self.goal = goal
+        self._distance_sum, self._steps = 0.0, 0
+        return self._obs(), self._score(stepped=False)[1]
+
+    def _sample_goal(self, start: np.ndarray) -> np.ndarray | None:
+        """A goal more than ``min_goal_distance`` from ``start``; None when GOAL_TRIES draws
+        found none (a start near the workspace's centre may have none that far)."""
+        for _ in range(GOAL_TRIES):
+            goal = self._sample_workspace()
+            if np.linalg.norm(goal - start) > self.min_goal_distance:
+                return goal
+        return None
 
     def _advance(self, t: float) -> bool:
         """Advance to ``t``; False if the integration raised or left a non-finite state."""
@@ -250,7 +291,8 @@ class DrakeReachEnv(gym.Env):
             reward, info = self._score()
             return self._obs(), reward, False, True, info
         reward, info = self._score()
-        return self._obs(), reward, bool(info["is_success"]), False, info
+        terminated = self.terminate_on_success and bool(info["is_success"])
+        return self._obs(), reward, terminated, False, info
 
 
 if ENV_ID not in gym.registry:
