@@ -67,14 +67,7 @@ class WandbLogger:
                 "logger=wandb needs the wandb package: pip install 'sacrl[wandb]'"
             ) from err
         self.state_file = Path(run_dir) / "wandb" / "run.json"
-        saved = json.loads(self.state_file.read_text()) if self.state_file.exists() else {}
-        default_group, default_name = run_identity(Path(run_dir), config)
-        self.state = {
-            "id": run_id or saved.get("id"),  # None: wandb makes one (saved below)
-            "group": group or saved.get("group") or default_group,
-            "name": name or saved.get("name") or default_name,
-            "next_step": int(saved.get("next_step", 0)),
-        }
+        self.state = self._identity(config, run_id, group, name)
         self.run = wandb.init(
             project=project,
             group=self.state["group"],
@@ -90,6 +83,18 @@ class WandbLogger:
         self._save()
         self.run.define_metric("frames")
         self.run.define_metric("*", step_metric="frames")
+
+    def _identity(self, config: dict, run_id, group, name) -> dict:
+        """Given values, else the run folder's saved ones, else the defaults (the id: None,
+        wandb makes one)."""
+        saved = json.loads(self.state_file.read_text()) if self.state_file.exists() else {}
+        default_group, default_name = run_identity(self.state_file.parents[1], config)
+        return {
+            "id": run_id or saved.get("id"),
+            "group": group or saved.get("group") or default_group,
+            "name": name or saved.get("name") or default_name,
+            "next_step": int(saved.get("next_step", 0)),
+        }
 
     def _save(self) -> None:
         self.state_file.parent.mkdir(parents=True, exist_ok=True)
