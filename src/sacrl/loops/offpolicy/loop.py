@@ -118,9 +118,11 @@ class Lane:
     def hooks(self, before: int) -> None:
         after = self.counters.frames
         due = [sw for sw in self.switches if sw.due(after, self.counters.episodes)]
-        do_eval = crossed(self.s.eval_every, before, after) or bool(due)
+        log = crossed(self.s.log_every, before, after)
+        at_budget = log and after >= self.s.total_frames and self.s.eval_every > 0
+        do_eval = crossed(self.s.eval_every, before, after) or bool(due) or at_budget
         row = None
-        if do_eval or crossed(self.s.log_every, before, after):
+        if do_eval or log:
             row = self.log_row(do_eval)  # with a switch due: the evaluation right before it
         for switch in due:
             switch.apply()

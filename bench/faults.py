@@ -1,0 +1,351 @@
+"""Fault injection: what a careful user can do to a run folder, done to it, and what came out.
+
+Each case runs ``python -m sacrl`` in subprocesses on a tiny Reacher config in a scratch
+folder, injects one fault (kill -9 at a random moment, two processes on one folder, a
+damaged checkpoint or metrics file, a resume that changes a key, a diverging run, a full
+disk, signals during start-up, a bad value...) and checks what a user would expect. The
+table goes to ``bench/results/faults.md`` (+ ``.json``): case, expected, observed, pass.
+
+    python bench/faults.py                 # every case (about 10-20 minutes on 2 cores)
+    python bench/faults.py --only kill bad # cases whose name contains a word
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+RESULTS = Path(__file__).parent / "results"
+TINY = ["total_frames=600", "init_random_frames=100", "frames_per_batch=50", "batch_size=32",
+        "buffer_size=1000", "log_every=100", "eval_every=150", "eval_episodes=2",
+        "ckpt_every=100", "algo.hidden_sizes=[32,32]", "threads=1", "progress=false"]  # fmt: skip
+CASES: list[tuple[str, str, Callable]] = []
+
+
+def case(name: str, expected: str):
+    def register(fn):
+        CASES.append((name, expected, fn))
+        return fn
+
+    return register
+
+
+def sacrl(*args: str, cwd: Path, wait: bool = True, **kw):
+    cmd = [sys.executable, "-m", "sacrl", *args]
+    if not wait:
+        return subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, **kw)  # fmt: skip
+    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600, **kw)
+
+
+def one_line(out) -> bool:
+    err = out.stderr.strip().splitlines()
+    return "Traceback" not in out.stderr and len(err) <= 2
+
+
+def params(run: Path):
+    """Every tensor of the run's last algorithm state, flat (empty without a checkpoint)."""
+    import torch
+
+    from sacrl import checkpoint as ckpt
+
+    if not (run / "ckpt" / "last.pt").exists():
+        return torch.empty(0)
+    out = []
+
+    def walk(tree):
+        if isinstance(tree, torch.Tensor):
+            out.append(tree.flatten().double())
+        elif isinstance(tree, dict):
+            for key in sorted(tree, key=str):
+                walk(tree[key])
+        elif isinstance(tree, (list, tuple)):
+            for item in tree:
+                walk(item)
+
+    walk(ckpt.load(run / "ckpt" / "last.pt")["algo"])
+    return torch.cat(out)
+
+
+def evals(run: Path) -> list[tuple[str, str]]:
+    import csv
+
+    with open(run / "metrics.csv", newline="") as f:
+        return [(r["frames"], r["eval/return_mean"]) for r in csv.DictReader(f)]
+
+
+def wait_for(path: Path, timeout: float = 120) -> None:
+    deadline = time.time() + timeout
+    while not path.exists() and time.time() < deadline:
+        time.sleep(0.1)
+
+
+def reference(tmp: Path) -> Path:
+    ref = tmp / "reference"
+    if not ref.exists():
+        sacrl(*TINY, f"hydra.run.dir={ref}", cwd=tmp)
+    return ref
+
+
+@case("kill -9 at random moments, resumed each time", "final weights and evaluations equal an uninterrupted run")  # noqa: E501
+def kill_random(tmp: Path) -> tuple[bool, str]:
+    ref, run = reference(tmp), tmp / "killed"
+    rng, kills = random.Random(0), 0
+    proc = sacrl(*TINY, f"hydra.run.dir={run}", cwd=tmp, wait=False)
+    for _ in range(4):
+        wait_for(run / "ckpt" / "last.pt")
+        time.sleep(rng.uniform(0.0, 3.0))
+        if proc.poll() is not None:
+            break
+        proc.kill()
+        proc.wait()
+        kills += 1
+        proc = sacrl(f"resume={run}", cwd=tmp, wait=False)
+    proc.communicate(timeout=600)
+    import torch
+
+    same = torch.equal(params(run), params(ref))
+    ev_same = [e for e in evals(run) if e[1]] == [e for e in evals(ref) if e[1]]
+    return same and ev_same, f"{kills} kills, weights equal: {same}, evaluations equal: {ev_same}"
+
+
+@case("two resumes of one folder, 1 s apart", "the second stops with one line naming the holder; the folder stays whole")  # noqa: E501
+def two_resumes(tmp: Path) -> tuple[bool, str]:
+    run = tmp / "twice"
+    sacrl(*TINY, f"hydra.run.dir={run}", cwd=tmp)
+    first = sacrl(f"resume={run}", "total_frames=3000", cwd=tmp, wait=False)
+    time.sleep(1.0)
+    second = sacrl(f"resume={run}", "total_frames=3000", cwd=tmp)
+    first.communicate(timeout=600)
+    held = second.returncode == 2 and "in use by pid" in second.stderr and one_line(second)
+    params(run)  # loads: checksum checked
+    return held and first.returncode == 0, f"second exit {second.returncode}: {second.stderr.strip()[-120:]}"  # noqa: E501
+
+
+@case("a new run aimed at a finished run's folder", "refused (exit 2), nothing trained, metrics unchanged")  # noqa: E501
+def new_into_old(tmp: Path) -> tuple[bool, str]:
+    ref = reference(tmp)
+    before = (ref / "metrics.csv").read_bytes()
+    out = sacrl(*TINY, "seed=5", "algo.lr=1e-2", f"hydra.run.dir={ref}", cwd=tmp)
+    same = (ref / "metrics.csv").read_bytes() == before
+    return out.returncode == 2 and same and one_line(out), f"exit {out.returncode}, metrics unchanged: {same}"  # noqa: E501
+
+
+@case("resume with algo.lr=, seed=, buffer_size= changed", "each refused naming the key; status stays done")  # noqa: E501
+def resume_changes(tmp: Path) -> tuple[bool, str]:
+    ref = reference(tmp)
+    seen = []
+    for override in ("algo.lr=0.01", "seed=5", "buffer_size=500", "algo.gamma=5"):
+        out = sacrl(f"resume={ref}", override, cwd=tmp)
+        status = json.loads((ref / "status.json").read_text())["status"]
+        seen.append(out.returncode == 2 and override.split("=")[0] in out.stderr and status == "done")  # noqa: E501
+    return all(seen), f"refused and done: {seen}"
+
+
+@case("resume extending total_frames", "applied, config.yaml shows it, resumes.jsonl records it")
+def resume_extend(tmp: Path) -> tuple[bool, str]:
+    run = tmp / "extend"
+    sacrl(*TINY, f"hydra.run.dir={run}", cwd=tmp)
+    out = sacrl(f"resume={run}", "total_frames=800", cwd=tmp)
+    text = (run / "config.yaml").read_text()
+    log = (run / "resumes.jsonl").read_text() if (run / "resumes.jsonl").exists() else ""
+    ok = out.returncode == 0 and "total_frames: 800" in text and "total_frames" in log
+    return ok, f"exit {out.returncode}, config says 800: {'total_frames: 800' in text}"
+
+
+@case("algo.lr=inf (divergence)", "exit 4, status diverged, nan in metrics, no non-finite checkpoint")  # noqa: E501
+def diverge(tmp: Path) -> tuple[bool, str]:
+    run = tmp / "diverge"
+    out = sacrl(*TINY, "algo.lr=inf", f"hydra.run.dir={run}", cwd=tmp)
+    status = json.loads((run / "status.json").read_text())
+    nan = "nan" in (run / "metrics.csv").read_text()
+    finite = True
+    if (run / "ckpt" / "last.pt").exists():
+        finite = bool(params(run).isfinite().all())
+    ok = out.returncode == 4 and status["status"] == "diverged" and nan and finite
+    return ok, f"exit {out.returncode}, status {status['status']}, nan written: {nan}"
+
+
+def _damage(path: Path, how: str) -> None:
+    data = bytearray(path.read_bytes())
+    if how == "truncated":
+        data = data[: len(data) // 2]
+    elif how == "garbage":
+        data = bytearray(os.urandom(len(data)))
+    else:
+        data[len(data) * 3 // 4] ^= 0x01
+    path.write_bytes(bytes(data))
+
+
+@case("last.pt truncated / garbage / one flipped bit", "found; the previous checkpoint used with a warning; the run finishes")  # noqa: E501
+def damaged_last(tmp: Path) -> tuple[bool, str]:
+    seen = []
+    for how in ("truncated", "garbage", "bit"):
+        run = tmp / f"damaged_{how}"
+        sacrl(*TINY, "total_frames=550", f"hydra.run.dir={run}", cwd=tmp)
+        _damage(run / "ckpt" / "last.pt", how)
+        out = sacrl(f"resume={run}", "total_frames=600", cwd=tmp)
+        seen.append(out.returncode == 0 and "previous checkpoint" in out.stdout + out.stderr)
+    return all(seen), f"fell back and finished: {seen}"
+
+
+@case("last.pt and prev.pt both damaged", "one line naming both, exit 2")
+def damaged_both(tmp: Path) -> tuple[bool, str]:
+    run = tmp / "damaged_both"
+    sacrl(*TINY, f"hydra.run.dir={run}", cwd=tmp)
+    for name in ("last.pt", "prev.pt"):
+        _damage(run / "ckpt" / name, "truncated")
+    out = sacrl(f"resume={run}", "total_frames=700", cwd=tmp)
+    ok = out.returncode == 2 and one_line(out) and "prev.pt" in out.stderr
+    return ok, f"exit {out.returncode}: {out.stderr.strip()[-120:]}"
+
+
+@case("ckpt/ deleted, then resume", "refused: metrics say training happened")
+def lost_ckpt(tmp: Path) -> tuple[bool, str]:
+    import shutil
+
+    run = tmp / "lost"
+    sacrl(*TINY, f"hydra.run.dir={run}", cwd=tmp)
+    shutil.rmtree(run / "ckpt")
+    out = sacrl(f"resume={run}", "total_frames=700", cwd=tmp)
+    return out.returncode == 2 and one_line(out), f"exit {out.returncode}: {out.stderr.strip()[-100:]}"  # noqa: E501
+
+
+@case("metrics.csv's last line cut mid-write, then resume", "the partial line dropped, frames increasing")  # noqa: E501
+def cut_metrics(tmp: Path) -> tuple[bool, str]:
+    run = tmp / "cut"
+    sacrl(*TINY, f"hydra.run.dir={run}", cwd=tmp)
+    with open(run / "metrics.csv", "a") as f:
+        f.write("15")
+    sacrl(f"resume={run}", "total_frames=700", cwd=tmp)
+    frames = [int(f) for f, _ in evals(run)]
+    return 15 not in frames and frames == sorted(frames), f"frames {frames}"
+
+
+@case("ES parent killed with -9", "its worker processes are gone within seconds")
+def es_orphans(tmp: Path) -> tuple[bool, str]:
+    run = tmp / "es"
+    proc = sacrl("algo=es", "algo.population=8", "algo.workers=2", "total_frames=100000000",
+                 "eval_every=0", "threads=1", f"hydra.run.dir={run}", cwd=tmp, wait=False)  # fmt: skip  # noqa: E501
+    deadline = time.time() + 120
+    kids: list[int] = []
+    while len(kids) < 2 and time.time() < deadline:
+        out = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True)
+        kids = [int(p) for p in out.stdout.split()]
+        time.sleep(0.2)
+    proc.kill()
+    proc.wait()
+    time.sleep(5)
+    alive = [k for k in kids if Path(f"/proc/{k}").exists()
+             and Path(f"/proc/{k}/stat").read_text().split()[2] != "Z"]  # fmt: skip
+    return len(kids) >= 2 and not alive, f"{len(kids)} workers, alive after 5 s: {len(alive)}"
+
+
+@case("Ctrl-C during start-up; then SIGHUP while training", "one line, exit 3; SIGHUP: exit 3 and a checkpoint")  # noqa: E501
+def signals(tmp: Path) -> tuple[bool, str]:
+    proc = sacrl(*TINY, f"hydra.run.dir={tmp / 'sigint'}", cwd=tmp, wait=False)
+    time.sleep(0.4)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    quiet = proc.returncode == 3 and "Traceback" not in err
+    run = tmp / "sighup"
+    proc = sacrl(*TINY, "total_frames=200000", "ckpt_every=0", f"hydra.run.dir={run}", cwd=tmp,
+                 wait=False)  # fmt: skip
+    wait_for(run / "metrics.csv")
+    proc.send_signal(signal.SIGHUP)
+    proc.communicate(timeout=120)
+    hup = proc.returncode == 3 and (run / "ckpt" / "last.pt").exists()
+    return quiet and hup, f"SIGINT at start-up quiet: {quiet}; SIGHUP checkpointed: {hup}"
+
+
+@case("disk full (a 3 MB tmpfs) while checkpointing", "one line, a failure recorded, no partial file")  # noqa: E501
+def disk_full(tmp: Path) -> tuple[bool, str]:
+    mnt = tmp / "small"
+    mnt.mkdir()
+    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=3m", "tmpfs", str(mnt)],
+                           capture_output=True, text=True)  # fmt: skip
+    if mount.returncode != 0:
+        return False, f"not run: mount failed ({mount.stderr.strip()[:80]})"
+    try:
+        run = mnt / "run"
+        out = sacrl(*TINY, "buffer_size=100000", "total_frames=20000", f"hydra.run.dir={run}",
+                    cwd=tmp)  # fmt: skip
+        partial = list(run.rglob("*.tmp"))
+        ok = out.returncode == 1 and one_line(out) and not partial
+        return ok, f"exit {out.returncode}, partial files {len(partial)}: {out.stderr.strip()[-100:]}"  # noqa: E501
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+BAD = ["seed=-1", "algo.hidden_sizes=[0]", "algo.hidden_sizes=[-5]", "algo.hidden_sizes=[64,0]",
+       "algo.hidden_sizes=abc", "algo.hidden_sizes=[32.5]", "threads=-1", "threads=abc",
+       "eval_episodes=1.5", "algo.learn_alpha=maybe", "algo.target_entropy=abc",
+       "env.kwargs.tolerance=-1", "frames_per_batch=5000", "utd_ratio=0", "algo.lr=-1",
+       "env.max_episode_steps=0", "env.max_episode_steps=-1", "threads=0", "progress=maybe",
+       "device=cpu:7", "+unknownkey=1", "+algo.lrr=1e-3", "total_frames=1.5",
+       "frames_per_batch=2.5", "device=tpu", "total_frames=1020"]  # fmt: skip
+
+
+@case("bad values, one run each", "exit 2, one line naming the key, no traceback, under 2 s, no folder left")  # noqa: E501
+def bad_values(tmp: Path) -> tuple[bool, str]:
+    failing = []
+    for item in BAD:
+        run = tmp / "bad" / item.replace("/", "_")
+        start = time.perf_counter()
+        out = sacrl(*TINY, item, f"hydra.run.dir={run}", cwd=tmp)
+        took = time.perf_counter() - start
+        key = item.lstrip("+").split("=")[0]
+        good = out.returncode == 2 and one_line(out) and key in out.stderr
+        if not good or took > 2.0 or (run / "config.yaml").exists() or run.exists():
+            failing.append(f"{item} (exit {out.returncode}, {took:.1f} s"
+                           f"{', folder left' if run.exists() else ''})")  # fmt: skip
+    return not failing, f"{len(BAD) - len(failing)} of {len(BAD)} clean; " + "; ".join(failing)
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--only", nargs="*", default=[], help="cases whose function name has a word")
+    p.add_argument("--name", default="faults")
+    args = p.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory() as scratch:
+        for name, expected, fn in CASES:
+            if args.only and not any(w in fn.__name__ for w in args.only):
+                continue
+            start = time.perf_counter()
+            try:
+                passed, observed = fn(Path(scratch))
+            except Exception as err:  # noqa: BLE001 - a case that crashes is a failed case
+                passed, observed = False, f"the case crashed: {type(err).__name__}: {err}"
+            took = time.perf_counter() - start
+            print(f"{'PASS' if passed else 'FAIL'} {name}: {observed} ({took:.0f} s)", flush=True)
+            rows.append({"case": name, "expected": expected, "observed": observed,
+                         "pass": passed, "seconds": round(took, 1)})  # fmt: skip
+    write(rows, args.name)
+    return 0 if all(r["pass"] for r in rows) else 1
+
+
+def write(rows: list[dict], name: str) -> None:
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / f"{name}.json").write_text(json.dumps(rows, indent=1))
+    lines = [f"# Fault injection ({sum(r['pass'] for r in rows)} of {len(rows)} pass)", "",
+             f"`python bench/faults.py` on {time.strftime('%Y-%m-%d')}; each case in a scratch "
+             "folder, tiny Reacher runs.", "",
+             "| case | expected | observed | pass |", "|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        observed = r["observed"].replace("|", "/")
+        lines.append(f"| {r['case']} | {r['expected']} | {observed} | {'yes' if r['pass'] else 'NO'} |")  # noqa: E501
+    (RESULTS / f"{name}.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
