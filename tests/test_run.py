@@ -69,5 +69,6 @@ def test_missing_logger_package_names_the_extra(name, module, tmp_path, monkeypa
     from sacrl.loggers import make_loggers
 
     monkeypatch.setitem(sys.modules, module, None)  # import now raises ImportError
-    with pytest.raises(MissingDependency, match=rf"pip install 'sacrl\[{name}\]'"):
+    works = rf"pip install {name} .*pip install -e '\.\[{name}\]'"
+    with pytest.raises(MissingDependency, match=works):
         make_loggers({name: {}}, tmp_path, config={})

@@ -121,7 +121,9 @@ def _hydra_main(cfg: DictConfig) -> None:
 
     try:
         summary = _job(cfg)
-    except (ConfigError, MissingDependency) as err:
+    except (ConfigError, MissingDependency, ImportError) as err:
+        if isinstance(err, ImportError) and "pip install" not in str(err):
+            raise  # not a missing extra: a real import problem, with its traceback
         logging.getLogger("sacrl").error(str(err))
         print(f"sacrl: error: {err}", file=sys.stderr)
         if in_grid():

@@ -24,7 +24,8 @@ class TensorboardLogger:
             from torch.utils.tensorboard import SummaryWriter
         except ImportError as err:
             raise MissingDependency(
-                "logger=tensorboard needs the tensorboard package: pip install 'sacrl[tensorboard]'"
+                "logger=tensorboard needs the tensorboard package: pip install tensorboard "
+                "(in a sacrl checkout: pip install -e '.[tensorboard]')"
             ) from err
         self.writer = SummaryWriter(log_dir=str(run_dir / "tb"))
 
@@ -64,7 +65,8 @@ class WandbLogger:
             import wandb
         except ImportError as err:
             raise MissingDependency(
-                "logger=wandb needs the wandb package: pip install 'sacrl[wandb]'"
+                "logger=wandb needs the wandb package: pip install wandb "
+                "(in a sacrl checkout: pip install -e '.[wandb]')"
             ) from err
         self.state_file = Path(run_dir) / "wandb" / "run.json"
         self.state = self._identity(config, run_id, group, name)

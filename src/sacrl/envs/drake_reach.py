@@ -76,7 +76,8 @@ def _require_pydrake() -> None:
         import pydrake  # noqa: F401
     except ImportError as err:
         raise ImportError(
-            "sacrl/DrakeReach-v0 needs pydrake, which is not installed: pip install 'sacrl[drake]'"
+            "sacrl/DrakeReach-v0 needs pydrake, which is not installed: pip install drake "
+            "(in a sacrl checkout: pip install -e '.[drake]')"
         ) from err
 
 

@@ -272,7 +272,8 @@ class RayPool:
             import ray
         except ImportError as err:
             raise MissingDependency(
-                "algo.backend=ray needs the ray package: pip install 'sacrl[ray]'"
+                "algo.backend=ray needs the ray package: pip install ray "
+                "(in a sacrl checkout: pip install -e '.[ray]')"
             ) from err
         self.ray, self.owns_ray = ray, not ray.is_initialized()
         if self.owns_ray:
