@@ -1,8 +1,8 @@
-"""Env changes at a frame or episode count of training: report 001's leg-disable schedule.
+"""Env changes at a frame or episode count of training: the leg-disable schedule.
 
 The loop only knows the hook protocol below (``due``, ``apply``, ``columns``, state); it
 evaluates right before and right after ``apply``. What changes, and in which envs, is
-decided here, from the env config (``env.disable_at``, issue 4).
+decided here, from the env config (``env.disable_at``).
 """
 
 from __future__ import annotations

@@ -61,7 +61,7 @@ def _positive_int(value: Any) -> bool:
 
 
 def validate_env(cfg: DictConfig) -> None:
-    """Worker count, the leg-disable schedule and the logged env infos (issue 4)."""
+    """Worker count, the leg-disable schedule and the logged env infos."""
     workers = cfg.get("env_workers", 1)
     _check(_positive_int(workers), "env_workers", workers, "it must be an integer >= 1")
     _check(
@@ -89,7 +89,7 @@ def validate_env(cfg: DictConfig) -> None:
 
 
 def validate_es(cfg: DictConfig) -> None:
-    """algo=es (issue 6): population, noise, schedule and backend settings."""
+    """algo=es: population, noise, schedule and backend settings."""
     a = cfg.algo
     pop, workers = a.get("population"), a.get("workers")
     _check(_positive_int(pop), "algo.population", pop, "it must be an integer >= 1")

@@ -1,4 +1,4 @@
-"""Ant-v5 with legs that can be disabled, before or during training (report 001).
+"""Ant-v5 with legs that can be disabled, before or during training.
 
 A disabled leg is handled as in published work (Nagabandi et al., "Learning to Adapt"): its
 two motors get gear 0, so whatever the policy sends, no torque reaches the leg's joints

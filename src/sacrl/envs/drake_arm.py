@@ -19,9 +19,9 @@ import numpy as np
 URDF_PATH = Path(__file__).parent / "assets" / "iiwa14.urdf"
 EE_FRAME = "iiwa_link_ee"
 NUM_JOINTS = 7
-PLAN_DURATION = 0.1  # s, one env step (report 002)
-TIME_STEP = 5e-3  # s, the discrete plant's step (FACTS: 5 ms worked)
-KP = 400.0  # FACTS: kp about 400 worked; kd makes it critically damped
+PLAN_DURATION = 0.1  # s, one env step: a 0.1 s plan, as the study it comes from
+TIME_STEP = 5e-3  # s, the discrete plant's step (5 ms integrates stably with the controller below)
+KP = 400.0  # kp about 400 tracks the ramp; kd makes it critically damped
 
 
 @dataclass

@@ -1,5 +1,4 @@
-"""Report 002's arm reach (issue 5): a 7-DOF iiwa-14-sized arm in pydrake, driven by relative
-joint moves.
+"""An arm reach: a 7-DOF iiwa-14-sized arm in pydrake, driven by relative joint moves.
 
 The action is a relative joint move ``dq = max_val * clip(a, -1, 1)`` for the 7 joints. One
 env step turns it into a 0.1 s plan, a linear ramp from the measured joint positions to the
@@ -9,7 +8,7 @@ damped) tracks the ramp; the torques are saturated at the actuators' effort limi
 a joint covers about 0.9 dq in the step (the loop's lag, 1 - exp(-2) in continuous time) and
 finishes the rest early in the next one. With ``respect_velocity_limits`` (the default) a
 move is also capped at velocity limit x 0.1 s per joint: at max_val 0.2 that caps joints 1, 2
-and 4 at 0.148, 0.148 and 0.131 rad; at 0.1 (report 002's code) nothing is capped. Uncapped,
+and 4 at 0.148, 0.148 and 0.131 rad; at 0.1 nothing is capped. Uncapped,
 random actions saturate the big joints' torques twice as often and the arm whips far past
 its velocity limits.
 
@@ -18,20 +17,20 @@ position in the world (3) and the goal relative to the end effector, ``goal - ee
 relative goal is the choice because the reward is a function of it alone, so a critic need
 not learn a subtraction; the absolute goal is ``ee + (goal - ee)``, nothing is lost.
 
-Reset samples a start end-effector position in a box in front of the arm (report 002 gives no
-numbers; ours is 0.4-0.7 m ahead, +-0.3 m across, 0.2-0.6 m high, well inside the 0.95 m reach
+Reset samples a start end-effector position in a box in front of the arm (by default
+0.4-0.7 m ahead, +-0.3 m across, 0.2-0.6 m high, well inside the 0.95 m reach
 from the shoulder), solves inverse kinematics for it and samples a goal in the same box more
 than ``min_goal_distance`` away (default ``success_tolerance``; a start with no such goal in
 ``GOAL_TRIES`` draws is drawn again). Reward: ``-distance`` (``-distance**2`` with
 ``squared_distance``); with ``terminate_on_success`` (the default) the episode terminates
-within ``success_tolerance``, without it every episode runs to the time limit (report 002's
-75 steps). A simulator that fails to integrate is rebuilt from scratch (report 002: resetting
-it is not enough), the episode ends truncated and ``info["sim_failures"]`` counts the failures
+within ``success_tolerance``, without it every episode runs to the time limit (75
+steps by default). A simulator that fails to integrate is rebuilt from scratch (resetting it is not
+enough), the episode ends truncated and ``info["sim_failures"]`` counts the failures
 of this env.
 
 Info: ``distance`` (now), ``is_success`` (within ``success_tolerance`` now), ``sim_failures``
 and ``mean_distance``, the mean of the distances after each step of the episode so far (the
-current distance before the first step): at the episode's last step, report 002's metric,
+current distance before the first step): at the episode's last step, the episode's mean distance,
 minus the return over the steps for the plain-distance reward.
 
 pydrake is imported only when the env is built, so registering it costs nothing.
@@ -82,7 +81,7 @@ def _require_pydrake() -> None:
 
 
 class DrakeReachEnv(gym.Env):
-    """Move the arm's end effector to a goal with relative joint moves (report 002)."""
+    """Move the arm's end effector to a goal with relative joint moves."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(round(1.0 / PLAN_DURATION))}
 
@@ -285,7 +284,7 @@ class DrakeReachEnv(gym.Env):
         t0 = self._sim.simulator.get_context().get_time()
         self._set_plan(t0, q0, np.clip(q0 + dq, self._q_low, self._q_high))
         if not self._advance(t0 + PLAN_DURATION):
-            # Rebuild, not reset (report 002), and resume from the last good configuration.
+            # Rebuild, not reset, and resume from the last good configuration.
             self.sim_failures += 1
             self._sim = build_sim()
             self._place(np.clip(q0, self._q_low, self._q_high), t0)

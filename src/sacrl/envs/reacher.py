@@ -1,4 +1,5 @@
-"""Reacher (gymnasium Reacher-v5) with report 000's optional terminal state.
+"""Reacher (gymnasium Reacher-v5) with an optional terminal state: the fingertip within a
+tolerance of the target.
 
 With ``tolerance`` set, an episode *terminates* (a true terminal state, so no bootstrap
 past it) once the fingertip is within ``tolerance`` of the target. The reward is unchanged:

@@ -1,10 +1,10 @@
-"""Ant on a flight of stairs with a target block at the top (report 004), built with MjSpec.
+"""Ant on a flight of stairs with a target block at the top, built with MjSpec.
 
-Geometry (defaults as in report 004's model): ``n_steps`` solid boxes, ``rise`` high and
-``tread`` deep, ``stair_width`` wide, rising along +y. The first riser is ``start_distance``
-in front of the ant, which starts at the origin on a landing (top at z = 0,
-``landing_length`` deep) because the floor is removed by default (``keep_floor=True`` keeps
-it and drops the landing).
+Geometry (defaults: the stairs study's model, see conf/env/stairs.yaml): ``n_steps`` solid
+boxes, ``rise`` high and ``tread`` deep, ``stair_width`` wide, rising along +y. The first
+riser is ``start_distance`` in front of the ant, which starts at the origin on a landing
+(top at z = 0, ``landing_length`` deep) because the floor is removed by default
+(``keep_floor=True`` keeps it and drops the landing).
 The top step is a platform ``top_length`` deep; a static, collidable cube of edge
 ``target_size`` rests at its centre. The ant's torso is turned 90 degrees about z so that Ant's
 own "forward" (+x of its body) faces up the stairs. Friction uses an elliptic cone (see
@@ -17,10 +17,10 @@ leaves out x and y, so without those 3 values the agent could not know where the
 how high it still has to climb; the quaternion already gives the heading to turn it into a
 direction in the body frame.
 
-Reward: Ant's healthy reward, control cost and (off by default, as in the v4 Ant of report
-004) contact cost; the forward term is the decrease of the horizontal distance to the target
-per second, times ``forward_reward_weight`` (this fixes the report's +x reward on +y stairs);
-plus ``-distance_penalty`` whenever that distance grew during the step (the report's -1).
+Reward: Ant's healthy reward, control cost and (off by default, as in Ant v4) contact cost;
+the forward term is the decrease of the horizontal distance to the target per second, times
+``forward_reward_weight`` (a +x forward reward would pay for walking past stairs that rise
+along +y); plus ``-distance_penalty`` whenever that distance grew during the step.
 Health uses the torso height above the surface under the torso (top of the step below it, the
 landing, or 0 elsewhere), so the top step is healthy and falling off the stairs is not.
 Episodes end when unhealthy (as Ant) and, with ``terminate_at_target``, at the target.

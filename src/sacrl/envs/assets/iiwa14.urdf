@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- Our own 7-DOF arm with the public KUKA LBR iiwa 14 kinematics, limits and link masses
-     (issue 5; the numbers as listed in the public iiwa14 URDF). Primitive shapes only: each link is one
+     (the numbers as listed in the public iiwa14 URDF). Primitive shapes only: each link is one
      solid cylinder from its joint to the next, and its inertia is that cylinder's. No collision
      geometry (overlapping link collisions made the solver diverge), so no self-collision.
      Generated numbers: I_axis = m r^2 / 2, I_perp = m (3 r^2 + L^2) / 12 about the centre. -->
