@@ -123,3 +123,18 @@ def sacrl(*args: str, cwd: Path, env: dict | None = None, **kw) -> subprocess.Co
         env={**os.environ, **(env or {})},
         **kw,
     )
+
+
+class RecordingLogger:
+    """A logger named only by ``_target_`` in a config: keeps every row it is given."""
+
+    rows: list[dict] = []
+
+    def __init__(self, run_dir, config, tag: str = ""):
+        self.tag = tag
+
+    def log(self, row, step: int) -> None:
+        RecordingLogger.rows.append({"tag": self.tag, "step": step, **row})
+
+    def close(self) -> None:
+        pass

@@ -203,3 +203,26 @@ def test_a_leg_switch_run_logs_every_metrics_row_to_wandb(tmp_path):
     for (f, ret, legs), (f2, ret2, legs2) in zip(logged, expected, strict=True):
         assert (f, legs) == (f2, legs2)
         assert ret == ret2 or ret == pytest.approx(ret2, rel=1e-6)
+
+
+def test_a_logger_is_any_target_node_with_no_registry(tmp_path):
+    """A logger added by config alone: its ``_target_`` is built with the run folder and the
+    config, gets every metrics row; csv and none name no constructor and add nothing."""
+    from sacrl.run import train
+    from tests.conftest import make_cfg
+    from tests.helpers import RecordingLogger
+
+    RecordingLogger.rows = []
+    node = "+logger.mine={_target_: tests.helpers.RecordingLogger, tag: here}"
+    train(make_cfg(node), tmp_path)
+    frames = [r["step"] for r in RecordingLogger.rows]
+    assert frames and frames == [int(r["frames"]) for r in _metrics(tmp_path)]
+    assert {r["tag"] for r in RecordingLogger.rows} == {"here"}
+    assert make_loggers({"csv": {}, "none": {}}, tmp_path, config={}) == []
+
+
+def _metrics(run_dir):
+    import csv
+
+    with open(run_dir / "metrics.csv", newline="") as f:
+        return list(csv.DictReader(f))

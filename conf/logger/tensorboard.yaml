@@ -1,2 +1,3 @@
 # TensorBoard events in <run_dir>/tb: tensorboard --logdir outputs
-tensorboard: {}
+tensorboard:
+  _target_: sacrl.loggers.TensorboardLogger

@@ -6,6 +6,7 @@
 # <overrides> #<digest of the config>", as sacrl.report groups runs); name null: the same label
 # with the seed. A grid sets both itself (the sweep folder, the job's overrides).
 wandb:
+  _target_: sacrl.loggers.WandbLogger
   project: sacrl
   group: null
   name: null

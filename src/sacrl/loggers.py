@@ -154,18 +154,22 @@ def _fit(label: str, suffix: str, limit: int = 128) -> str:
     return (label if len(label) <= room else label[: room - 3] + "...") + suffix
 
 
-_LOGGERS = {"tensorboard": TensorboardLogger, "wandb": WandbLogger}
+# Run folders of sacrl 0.1 saved their logger nodes without ``_target_``.
+_BEFORE_TARGETS = {
+    "tensorboard": "sacrl.loggers.TensorboardLogger",
+    "wandb": "sacrl.loggers.WandbLogger",
+}
 
 
 def make_loggers(logger_cfg: Mapping[str, Any] | None, run_dir: Path, config: dict) -> list:
-    """One logger per entry of the ``logger`` group (``csv``/``none`` add nothing)."""
+    """One logger per node of the ``logger`` group that names a constructor (``_target_``);
+    ``csv`` and ``none`` name none: metrics.csv is written anyway."""
+    from hydra.utils import get_object  # not instantiate: it would wrap MissingDependency
+
     loggers = []
-    for name, options in (logger_cfg or {}).items():
-        if name in ("csv", "none"):
-            continue
-        if name not in _LOGGERS:
-            raise MissingDependency(
-                f"logger={name} is unknown; choose from csv, tensorboard, wandb"
-            )
-        loggers.append(_LOGGERS[name](run_dir, config=config, **dict(options or {})))
+    for name, node in (logger_cfg or {}).items():
+        options = dict(node or {})
+        target = options.pop("_target_", _BEFORE_TARGETS.get(name))
+        if target is not None:
+            loggers.append(get_object(target)(run_dir=run_dir, config=config, **options))
     return loggers
