@@ -39,12 +39,12 @@ def case(name: str, expected: str):
     return register
 
 
-def sacrl(*args: str, cwd: Path, wait: bool = True, **kw):
+def sacrl(*args: str, cwd: Path, wait: bool = True, timeout: float = 600, **kw):
     cmd = [sys.executable, "-m", "sacrl", *args]
     if not wait:
         return subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True, **kw)  # fmt: skip
-    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600, **kw)
+    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout, **kw)
 
 
 def one_line(out) -> bool:
@@ -298,10 +298,14 @@ BAD = ["seed=-1", "algo.hidden_sizes=[0]", "algo.hidden_sizes=[-5]", "algo.hidde
 @case("bad values, one run each", "exit 2, one line naming the key, no traceback, under 2 s, no folder left")  # noqa: E501
 def bad_values(tmp: Path) -> tuple[bool, str]:
     failing = []
-    for item in BAD:
-        run = tmp / "bad" / item.replace("/", "_")
+    for i, item in enumerate(BAD):
+        run = tmp / "bad" / f"case{i}"  # an override's brackets would not parse in a path
         start = time.perf_counter()
-        out = sacrl(*TINY, item, f"hydra.run.dir={run}", cwd=tmp)
+        try:
+            out = sacrl(*TINY, item, f"hydra.run.dir={run}", cwd=tmp, timeout=60)
+        except subprocess.TimeoutExpired:
+            failing.append(f"{item} (still running after 60 s: killed)")
+            continue
         took = time.perf_counter() - start
         key = item.lstrip("+").split("=")[0]
         good = out.returncode == 2 and one_line(out) and key in out.stderr

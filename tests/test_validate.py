@@ -110,3 +110,10 @@ def test_an_es_budget_below_one_generation_is_refused_saying_what_one_takes(tmp_
     assert message.startswith("total_frames=200 is invalid: smaller than one generation")
     assert "300 frames" in message
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("steps", [0, -1, 2.5])
+def test_an_episode_limit_that_never_ends_an_episode_is_refused(steps, tmp_path):
+    """env.max_episode_steps=-1 was accepted and the first evaluation never returned."""
+    with pytest.raises(ConfigError, match=rf"^env.max_episode_steps={steps} is invalid"):
+        train(make_cfg(f"env.max_episode_steps={steps}"), tmp_path / "r")

@@ -70,6 +70,9 @@ def validate_env(cfg: DictConfig) -> None:
         cfg.frames_per_batch,
         f"not a multiple of env_workers={workers} (each worker steps frames_per_batch / N)",
     )
+    limit = cfg.env.get("max_episode_steps")
+    rule = "null (the env's own limit) or an integer >= 1: an episode must end"
+    _check(limit is None or _positive_int(limit), "env.max_episode_steps", limit, rule)
     at = cfg.env.get("disable_at") or {}
     for key in ("frames", "episodes"):
         value = at.get(key)
