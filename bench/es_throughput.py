@@ -3,7 +3,7 @@
 Three ways to spend the same machine, interleaved round by round, medians quoted:
 
 - ``sacrl``: whole ES generations (ask, lockstep rollouts in one worker process per core,
-  in batches of ``algo.batch_size``'s default, tell), the env frames they consumed per
+  in batches of ``algo.lockstep_members``'s default, tell), the env frames they consumed per
   second of wall time;
 - ``raw``: the same MuJoCo model stepped by ``mujoco.mj_step(model, data, nstep=frame_skip)``
   (one env step of physics, no Python env code) with random controls, in one worker process
@@ -50,12 +50,12 @@ HIDDEN = (40, 40)
 
 
 def default_batch() -> int | None:
-    """``algo.batch_size`` as conf/algo/es.yaml sets it: what a user's run steps in lockstep."""
+    """``algo.lockstep_members`` as conf/algo/es.yaml sets it (what a run steps together)."""
     from omegaconf import OmegaConf
 
     from sacrl.app import config_dir
 
-    return OmegaConf.load(Path(config_dir()) / "algo" / "es.yaml").batch_size
+    return OmegaConf.load(Path(config_dir()) / "algo" / "es.yaml").lockstep_members
 
 
 def spec_for(env_cfg) -> PolicySpec:
@@ -243,7 +243,7 @@ def table(record: dict) -> str:
         "",
         f"`{record['command']}` ({time.strftime('%Y-%m-%d %H:%M')}, {record['cpus']} cores, "
         f"{record['workers']} workers, lockstep batches of {record.get('batch_size')} members: "
-        f"`algo.batch_size`'s default). {record['note']}",
+        f"`algo.lockstep_members`'s default). {record['note']}",
         "",
         "Env frames per second, medians over rounds (methods alternate within a round). "
         "`sacrl`: whole ES generations with one worker per core; `sacrl_1`: one worker; "

@@ -1,4 +1,4 @@
-# OpenAI-ES (Salimans et al. 2017, arXiv 1703.03864), run by its own loop (src/sacrl/evolution.py):
+# OpenAI-ES (Salimans et al. 2017, arXiv 1703.03864), run by its own loop (src/sacrl/loops/evolution/):
 #   python -m sacrl algo=es env=reacher
 # The method as in the paper: mirrored noise, centred-rank fitness shaping, weight decay,
 # Adam on the gradient estimate, observation normalisation, fixed sigma. The paper's starter
@@ -30,7 +30,7 @@ obs_norm: true           # normalise observations by running rollout statistics
 eval_every_generations: 10   # evaluate the mean policy every K generations (0 = never)
 backend: local           # local: worker processes on this machine | ray: Ray actors
 workers: null            # worker processes / Ray actors; null = one per core (<= population)
-batch_size: 64           # members stepped in lockstep per worker batch; null = its whole slice.
+lockstep_members: 64     # members a worker steps together (one batched forward); null = its whole slice.
                          # 64: Reacher measured faster than whole slices of 128-256 (perhaps
                          # the batch's MuJoCo data stays in cache), Ant the same
 ray_address: null        # backend=ray: null = start a local Ray; "auto" or host:port = a cluster

@@ -118,8 +118,9 @@ def validate_es(cfg: DictConfig) -> None:
     _check(_positive_int(every), "algo.sigma_decay_every", every, "an integer >= 1")
     k = a.get("eval_every_generations")
     _check(_positive_int(k) or k == 0, "algo.eval_every_generations", k, "an integer >= 0")
-    bs = a.get("batch_size")
-    _check(bs is None or _positive_int(bs), "algo.batch_size", bs, "null or an integer >= 1")
+    bs = a.get("lockstep_members")
+    rule = "null or an integer >= 1"
+    _check(bs is None or _positive_int(bs), "algo.lockstep_members", bs, rule)
     choices = {
         "backend": ("local", "ray"),
         "fitness": ("centred_rank", "zscore", "raw"),

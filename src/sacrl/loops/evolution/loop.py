@@ -124,6 +124,13 @@ def resolve_workers(algo_cfg) -> int:
     return int(algo_cfg.get("workers") or min(os.cpu_count() or 1, int(algo_cfg.population)))
 
 
+def lockstep(algo_cfg) -> int | None:
+    """``algo.lockstep_members`` (named ``algo.batch_size`` by sacrl 0.1 run folders)."""
+    if "lockstep_members" in algo_cfg:
+        return algo_cfg.lockstep_members
+    return algo_cfg.get("batch_size")
+
+
 def build_loop(cfg: DictConfig, run_dir: Path, sink) -> EvolutionLoop:
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
     eval_env = make_env(cfg.env, seed=eval_seed, device="cpu", render_size=eval_render_size(cfg))
@@ -131,7 +138,7 @@ def build_loop(cfg: DictConfig, run_dir: Path, sink) -> EvolutionLoop:
     a = cfg.algo
     env_cfg = plain(cfg.env)
     pool = make_pool(
-        env_cfg, algo.spec, a.backend, resolve_workers(a), a.get("batch_size"), a.get("ray_address")
+        env_cfg, algo.spec, a.backend, resolve_workers(a), lockstep(a), a.get("ray_address")
     )
     schedule = ESSchedule(
         total_frames=cfg.total_frames,
