@@ -1,17 +1,19 @@
 """The torch thread default against ``threads=1``, on an idle machine and beside a busy one.
 
 SAC's fused update on Ant's shapes (batch 256, 256-256), timed in fresh processes (the
-``--one`` mode of ``update_rate.py``) under three settings:
+``--one`` mode of ``update_rate.py``) under these settings:
 
-- ``old default``: a thread per core, OpenMP's own wait policy (threads spin while they
-  wait: on a loaded machine they burn the core the work needs);
-- ``new default``: a thread per core with ``OMP_WAIT_POLICY=PASSIVE``, which ``import
-  sacrl`` sets unless the variable is already set;
+- ``old default``: a thread per core, OpenMP's own wait policy (threads that wait spin: on a
+  loaded machine they burn the core the work needs);
+- ``passive wait``: the same with ``OMP_WAIT_POLICY=PASSIVE`` (waiting threads sleep);
+- ``spin 10k``: the same with ``GOMP_SPINCOUNT=10000`` (a short spin, then sleep);
+- ``new default``: ``threads: null`` as sacrl now takes it, a thread per core that is idle
+  when the run starts (``rundir.default_threads``, measured from /proc/stat);
 - ``threads=1``.
 
 and two conditions: idle, and beside one busy process (a pure-Python loop on one core).
-The targets: new default idle at least as fast as the old default; beside the busy process
-no slower than 1.5x ``threads=1``.
+The targets: the new default idle at least as fast as the old default; beside the busy
+process no slower than 1.5x ``threads=1``.
 
     python bench/threads.py --repeats 3 --updates 300
 """
@@ -29,17 +31,22 @@ from pathlib import Path
 
 HERE = Path(__file__).parent
 RESULTS = HERE / "results"
-SETTINGS = {
-    "old default": (2, "unset"),
-    "new default": (2, "PASSIVE"),
-    "threads=1": (1, "unset"),
+SETTINGS = {  # name: (torch threads, or None for the default's choice; environment)
+    "old default": (2, {}),
+    "passive wait": (2, {"OMP_WAIT_POLICY": "PASSIVE"}),
+    "spin 10k": (2, {"GOMP_SPINCOUNT": "10000"}),
+    "new default": (None, {}),
+    "threads=1": (1, {}),
 }
 
 
-def rate(threads: int, policy: str, updates: int) -> float:
-    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
-    if policy != "unset":
-        env["OMP_WAIT_POLICY"] = policy
+def rate(threads: int | None, extra: dict, updates: int) -> float:
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
+    env.update(extra)
+    if threads is None:  # what sacrl picks for threads: null, measured now
+        from sacrl.rundir import default_threads
+
+        threads = default_threads()
     cmd = [sys.executable, str(HERE / "update_rate.py"), "--one", "--algos", "sac",
            "--envs", "ant", "--threads", str(threads), "--updates", str(updates)]  # fmt: skip
     out = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -57,8 +64,8 @@ def measure(condition: str, args) -> dict[str, float]:
     try:
         seen = {name: [] for name in SETTINGS}
         for _ in range(args.repeats):
-            for name, (threads, policy) in SETTINGS.items():
-                seen[name].append(rate(threads, policy, args.updates))
+            for name, (threads, extra) in SETTINGS.items():
+                seen[name].append(rate(threads, extra, args.updates))
     finally:
         if busy is not None:
             busy.kill()
@@ -83,15 +90,18 @@ def write(table: dict, args) -> None:
     RESULTS.mkdir(exist_ok=True)
     meta = {"command": command, "date": time.strftime("%Y-%m-%d %H:%M"), "cores": os.cpu_count()}
     (RESULTS / f"{args.name}.json").write_text(json.dumps({"meta": meta, "rows": table}, indent=1))
+    names = list(SETTINGS)
     lines = [f"# {args.name}", "", f"`{command}` ({meta['date']}, {meta['cores']} cores)", "",
              "SAC fused update, Ant shapes, batch 256, updates/s (median of "
-             f"{args.repeats} fresh processes, {args.updates} timed updates each).", "",
-             "| condition | old default | new default | threads=1 | new / old | "
-             "new / threads=1 |", "|---|---|---|---|---|---|"]  # fmt: skip
+             f"{args.repeats} fresh processes, {args.updates} timed updates each). "
+             "new / old and new / threads=1 are the default's ratios.", "",
+             "| condition | " + " | ".join(names) + " | new / old | new / threads=1 |",
+             "|---" * (len(names) + 3) + "|"]  # fmt: skip
     for condition, r in table.items():
-        old, new, one = r["old default"], r["new default"], r["threads=1"]
-        lines.append(f"| {condition} | {old:.1f} | {new:.1f} | {one:.1f} | {new / old:.2f} | "
-                     f"{new / one:.2f} |")  # fmt: skip
+        cells = " | ".join(f"{r[n]:.1f}" for n in names)
+        new = r["new default"]
+        lines.append(f"| {condition} | {cells} | {new / r['old default']:.2f} | "
+                     f"{new / r['threads=1']:.2f} |")  # fmt: skip
     (RESULTS / f"{args.name}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

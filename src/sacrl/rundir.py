@@ -98,8 +98,36 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
+def idle_cores(interval: float = 0.25) -> float | None:
+    """How many of the machine's cores were idle over ``interval`` seconds (/proc/stat;
+    None where there is none)."""
+
+    def sample() -> tuple[int, int]:
+        with open("/proc/stat") as f:
+            values = [int(v) for v in f.readline().split()[1:]]
+        return values[3] + values[4], sum(values[:8])  # idle + iowait, all but guest time
+
+    try:
+        idle0, total0 = sample()
+        time.sleep(interval)
+        idle1, total1 = sample()
+    except (OSError, ValueError, IndexError):
+        return None
+    if total1 <= total0:
+        return None
+    return (idle1 - idle0) / (total1 - total0) * (os.cpu_count() or 1)
+
+
+def default_threads() -> int:
+    """``threads: null``: a torch thread per core that is idle when the run starts. A thread
+    on a core another process keeps busy spins while it waits for its share and slows the
+    whole update down several-fold (bench/results/threads.md)."""
+    cores, idle = usable_cores(), idle_cores()
+    return cores if idle is None else max(1, min(cores, round(idle)))
+
+
 def set_threads(threads: int | None) -> None:
-    torch.set_num_threads(int(threads) if threads else usable_cores())
+    torch.set_num_threads(int(threads) if threads else default_threads())
 
 
 def eval_render_size(cfg: DictConfig) -> tuple[int, int] | None:
