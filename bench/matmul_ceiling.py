@@ -19,7 +19,7 @@ from pathlib import Path
 import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
-from update_rate import random_batch  # noqa: E402
+from update_rate import random_batch, update  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
 # (batch of stacked members, rows, in, out): a twin-Q hidden layer of the update, the
@@ -68,7 +68,7 @@ def update_flops(algo: str, env_name: str) -> float:
     counter = FlopCounterMode(display=False)
     with counter:
         for _ in range(steps):
-            agent.update(batch)
+            update(agent, batch)
     return counter.get_total_flops() / steps
 
 

@@ -52,6 +52,12 @@ def random_batch(env, size: int):
     )
 
 
+def update(agent, batch):
+    """One update as the loop runs it (K = 1): the seed's noise drawn, then the step."""
+    noise = agent.draw_noise(1, batch.shape[0])
+    return agent.update([batch], [None if noise is None else noise[0]])
+
+
 def one(algo: str, env_name: str, threads: int, batch: int, updates: int, extra) -> dict:
     import torch
     from hydra import compose, initialize_config_dir
@@ -68,13 +74,13 @@ def one(algo: str, env_name: str, threads: int, batch: int, updates: int, extra)
     agent = instantiate(cfg.algo, _convert_="all")(env, device="cpu")
     data = random_batch(env, batch)
     t0 = time.perf_counter()
-    agent.update(data)  # the first call pays any compile
+    update(agent, data)  # the first call pays any compile
     first = time.perf_counter() - t0
     for _ in range(20):
-        agent.update(data)
+        update(agent, data)
     t0 = time.perf_counter()
     for _ in range(updates):
-        out = agent.update(data)
+        out = update(agent, data)
     float(next(iter(out.values())))  # nothing left queued
     rate = updates / (time.perf_counter() - t0)
     return {"updates_per_s": rate, "first_call_s": first}

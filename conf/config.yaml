@@ -8,7 +8,7 @@ defaults:
 seed: 0
 device: cpu            # cpu | cuda | cuda:N
 threads: null          # torch threads for this run; null = every core of the machine
-seeds_per_process: 1   # K > 1: seeds seed..seed+K-1 trained in this one process (sac, td3),
+seeds_per_process: 1   # K > 1: seeds seed..seed+K-1 trained in this one process (sac, td3, sac_v),
                        # one stacked update for all; each seed writes its own run folder
                        # seed<s>/ inside this run's folder, as a lone run would
 

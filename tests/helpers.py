@@ -4,12 +4,18 @@ dtype and the number of steps compared (no test imports another test module)."""
 from __future__ import annotations
 
 import csv
+import functools
 import math
 from collections.abc import Iterator, Mapping
 
 import torch
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from hydra.utils import instantiate
+from tensordict import TensorDictBase
 
 from sacrl import checkpoint as ckpt
+from sacrl.app import config_dir
 
 TIMING = {"wall_s"}
 
@@ -94,3 +100,27 @@ def assert_close_rounded(actual, expected, *, steps: int = 1, terms: int = 1, ms
     tol = rounding_tol(expected.dtype, steps=steps, terms=terms)["rtol"]
     scale = expected.abs().max().item() if expected.numel() else 0.0
     torch.testing.assert_close(actual, expected, rtol=tol, atol=tol * scale, msg=msg)
+
+
+@functools.lru_cache(maxsize=64)
+def algo_config(name: str, overrides: tuple[str, ...] = ()):
+    """conf/algo/<name>.yaml as a run composes it, with ``algo.<override>``s."""
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose("config", overrides=[f"algo={name}", *(f"algo.{o}" for o in overrides)])
+    return cfg.algo
+
+
+def build_algo(name: str, env, *overrides: str, seeds: int = 1, device="cpu", **kwargs):
+    """The algorithm of conf/algo/<name>.yaml on ``env``'s shapes, as a run builds it:
+    ``overrides`` as on the command line (``"loss.gamma=0.9"``), ``kwargs`` passed to the
+    constructor over the YAML's values."""
+    partial = instantiate(algo_config(name, tuple(overrides)), _convert_="all")
+    return partial(env, device=device, seeds=seeds, **kwargs)
+
+
+def update_once(algo, batch) -> TensorDictBase:
+    """One update of a one-seed algorithm on ``batch``, its noise drawn from the global RNG
+    as the loop draws it (right before the step); seed 0's outputs."""
+    noise = algo.draw_noise(1, batch.shape[0])
+    return algo.update([batch], [None if noise is None else noise[0]])[0]

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 from hydra.utils import instantiate
 
+from sacrl.algos import SeedView
 from sacrl.app import config_dir
 from sacrl.envs import make_env
 from tests.conftest import make_cfg
@@ -36,6 +37,8 @@ def test_algo_env_composes_and_instantiates(algo, env):
     assert cfg.env.name == env
     train_env = make_env(cfg.env, seed=0)
     agent = instantiate(cfg.algo, _convert_="all")(train_env, device="cpu")
+    if hasattr(agent, "seed_state"):  # an off-policy algorithm: seed 0 of K = 1
+        agent = SeedView(agent)
     td = agent.policy(train_env.reset())
     assert td["action"].shape == train_env.action_spec.shape
 

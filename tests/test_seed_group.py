@@ -1,4 +1,5 @@
-"""seeds_per_process=K (issue 8): K SAC or TD3 seeds in one process, one stacked update."""
+"""seeds_per_process=K (issue 8): K seeds of sac, td3 or sac_v in one process, one update of
+the algorithm written for K >= 1 seeds."""
 
 from __future__ import annotations
 
@@ -10,10 +11,6 @@ from omegaconf import OmegaConf
 from tensordict import TensorDict
 
 from sacrl import checkpoint as ckpt
-from sacrl.algos.sac_fused import KEYS, FusedSAC
-from sacrl.algos.sac_seeds import SeedStackedSAC
-from sacrl.algos.td3_fused import FusedTD3
-from sacrl.algos.td3_seeds import SeedStackedTD3
 from sacrl.app import config_dir
 from sacrl.envs import make_env
 from sacrl.errors import ConfigError
@@ -22,12 +19,20 @@ from sacrl.loops.offpolicy.seeds import seed_config
 from sacrl.reporting.runs import find_runs, group_runs
 from sacrl.run import train
 from tests.conftest import make_cfg
-from tests.helpers import algo_state, assert_close_rounded, assert_trained_alike, flat_params, rows
+from tests.helpers import (
+    algo_state,
+    assert_close_rounded,
+    assert_trained_alike,
+    build_algo,
+    flat_params,
+    leaves,
+    rows,
+)
 
 GROUP = ["seeds_per_process=2", "total_frames=400", "eval_every=200", "ckpt_every=200"]
 
 
-ALGOS = pytest.mark.parametrize("algo", ["algo=sac", "algo=td3"])
+ALGOS = pytest.mark.parametrize("algo", ["algo=sac", "algo=td3", "algo=sac_v"])
 
 
 @ALGOS
@@ -98,79 +103,41 @@ def test_group_resume_continues_exactly(tmp_path, algo):
         assert torch.equal(flat_params(split / f"seed{seed}"), flat_params(whole / f"seed{seed}"))
 
 
-@pytest.mark.parametrize("batch", [33, 8])
-def test_stacked_update_equals_each_seeds_own_update(batch):
-    """Three lone FusedSACs (different weights) and the group made from them, one update on
-    each seed's own batch with the same noise: the same losses, parameters and Adam moments
-    (twice, so the second update starts from moments the group converted)."""
-    lones, group = lones_and_group(FusedSAC, SeedStackedSAC)
-    for step in range(2):
-        batches = [_batch(batch, seed=10 * step + k) for k in range(3)]
-        noise = []
-        for k, (lone, b) in enumerate(zip(lones, batches, strict=True)):
-            torch.manual_seed(1000 + 10 * step + k)  # the noise a lone update draws ...
-            expected = lone.update(b)
-            torch.manual_seed(1000 + 10 * step + k)  # ... drawn again for the group
-            noise.append(group.draw_noise(1, batch)[0])
-            lone.expected = expected
-        out = group.update(batches, torch.stack(noise))
-        tol = dict(steps=step + 1, terms=batch)
-        for k, lone in enumerate(lones):
-            got = dict(zip(KEYS, out[k], strict=True))
-            for key in KEYS:
-                assert_close_rounded(got[key], lone.expected[key], **tol)
-            mine, theirs = group.seed_state(k), lone.state_dict()
-            for net in ("actor", "q", "q_target"):
-                for name, value in theirs[net].items():
-                    assert_close_rounded(mine[net][name], value, **tol)
-            torch.testing.assert_close(mine["log_alpha"], theirs["log_alpha"])
-            for i, moments in theirs["optimizer"]["state"].items():
-                for m in ("step", "exp_avg", "exp_avg_sq"):
-                    assert_close_rounded(mine["optimizer"]["state"][i][m], moments[m], **tol)
-
-
-def test_stacked_td3_update_equals_each_seeds_own_update():
-    """Three lone FusedTD3s and the group made from them, three updates (policy_delay 2:
-    actor and target steps on the first and the third) on each seed's own batch with the
-    same smoothing noise: the same losses, parameters, targets, Adam moments and counter."""
-    lones, group = lones_and_group(FusedTD3, SeedStackedTD3)
-    for step in range(3):
-        batches = [_batch(33, seed=10 * step + k) for k in range(3)]
-        noise, expected = [], []
-        for k, (lone, b) in enumerate(zip(lones, batches, strict=True)):
-            torch.manual_seed(1000 + 10 * step + k)  # the noise a lone update draws ...
-            expected.append(lone.update(b))
-            torch.manual_seed(1000 + 10 * step + k)  # ... drawn again for the group
-            noise.append(group.draw_noise(1, 33)[0])
-        out = group.update(batches, torch.stack(noise))
-        tol = dict(steps=step + 1, terms=33)
-        for k, lone in enumerate(lones):
-            for key, value in zip(SeedStackedTD3.keys, out[k], strict=True):
-                assert_close_rounded(value, expected[k][key], **tol)
-            mine, theirs = group.seed_state(k), lone.state_dict()
-            assert mine["updates"] == theirs["updates"] == step + 1
-            for net in ("actor", "actor_target", "q", "q_target"):
-                for name, value in theirs[net].items():
-                    assert_close_rounded(mine[net][name], value, **tol)
-            for opt in ("actor_optimizer", "critic_optimizer"):
-                for i, moments in theirs[opt]["state"].items():
-                    for m in ("step", "exp_avg", "exp_avg_sq"):
-                        assert_close_rounded(mine[opt]["state"][i][m], moments[m], **tol)
-    assert not torch.equal(group.flat_actor_target, group.flat_actor)  # targets lag
-
-
-def lones_and_group(lone_cls, stack_cls, k: int = 3):
-    """k lone algorithms on Reacher with different weights, and the group loaded from them."""
+@pytest.mark.parametrize(
+    "name,batch,steps", [("sac", 33, 2), ("sac", 8, 2), ("td3", 33, 3), ("sac_v", 33, 2)]
+)
+def test_k3_equals_three_k1_runs(name, batch, steps):
+    """Three algorithms of one seed (different weights) and the K = 3 algorithm loaded from
+    them, updates on each seed's own batch with the same noise: the same losses,
+    parameters, targets, Adam moments and counters (the second step on, from moments the
+    group took in; TD3: actor and target steps on the first and the third)."""
     env = make_env(OmegaConf.load(config_dir() + "/env/reacher.yaml"), seed=0)
     lones = []
-    for seed in range(k):
+    for seed in range(3):
         torch.manual_seed(seed)
-        lones.append(lone_cls(env, hidden_sizes=(16, 16)))
+        lones.append(build_algo(name, env, hidden_sizes=(16, 16)))
     torch.manual_seed(99)
-    group = stack_cls(lone_cls(env, hidden_sizes=(16, 16)), k)
-    for i, lone in enumerate(lones):
-        group.load_seed_state(i, lone.state_dict())
-    return lones, group
+    group = build_algo(name, env, hidden_sizes=(16, 16), seeds=3)
+    for k, lone in enumerate(lones):
+        group.load_seed_state(k, lone.seed_state(0))
+    for step in range(steps):
+        batches = [_batch(batch, seed=10 * step + k) for k in range(3)]
+        noise, expected = [], []
+        for k, (lone, b) in enumerate(zip(lones, batches, strict=True)):
+            torch.manual_seed(1000 + 10 * step + k)
+            noise.append(lone.draw_noise(1, batch)[0])
+            expected.append(lone.update([b], [noise[-1]])[0])
+        out = group.update(batches, noise)
+        tol = dict(steps=step + 1, terms=batch)
+        for k, lone in enumerate(lones):
+            for key in group.keys:
+                assert_close_rounded(out[k][key], expected[k][key], **tol)
+            mine, theirs = group.seed_state(k), lone.seed_state(0)
+            assert mine.get("updates") == theirs.get("updates")
+            mine, theirs = dict(leaves(mine)), dict(leaves(theirs))
+            assert mine.keys() == theirs.keys()
+            for key, value in theirs.items():
+                assert_close_rounded(mine[key], value, **tol, msg=key)
 
 
 def _batch(n: int, seed: int) -> TensorDict:
@@ -193,9 +160,9 @@ def _batch(n: int, seed: int) -> TensorDict:
     "overrides,words",
     [
         (["seeds_per_process=0"], "seeds_per_process=0"),
-        (["seeds_per_process=2", "algo=sac_v"], "seeds_per_process=2"),
-        (["seeds_per_process=2", "algo=td3", "algo.impl=torchrl"], "'td3', impl='torchrl'"),
-        (["seeds_per_process=2", "algo.impl=torchrl"], "impl='torchrl'"),
+        (["seeds_per_process=2", "algo=torchrl_td3"], "TorchRLLoss) trains one seed"),
+        (["seeds_per_process=2", "algo=redq"], "TorchRLLoss) trains one seed"),
+        (["seeds_per_process=2", "algo=es"], "make_es) trains one seed"),
     ],
 )
 def test_bad_seed_group_settings_name_the_key(overrides, words, tmp_path):

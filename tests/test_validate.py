@@ -50,7 +50,6 @@ def test_defaults_are_valid():
         ("td3", "algo.max_val=1.5", "algo.max_val=1.5"),
         ("td3", "algo.noise_clip=-0.1", "algo.noise_clip=-0.1"),
         ("sac_v", "algo.reward_scale=0", "algo.reward_scale=0"),
-        ("sac", "algo.impl=jax", "algo.impl='jax'"),
         ("sac", "algo.precision=fp16", "algo.precision='fp16'"),
     ],
 )
@@ -58,9 +57,3 @@ def test_bad_algo_value_is_named(algo, override, named):
     with pytest.raises(ConfigError) as err:
         validate(make_cfg(f"algo={algo}", override))
     assert named in str(err.value)
-
-
-def test_bf16_needs_the_fused_update():
-    with pytest.raises(ConfigError) as err:
-        validate(make_cfg("algo.precision=bf16", "algo.impl=torchrl"))
-    assert "algo.precision='bf16'" in str(err.value) and "fused" in str(err.value)

@@ -1,8 +1,7 @@
 # SAC with learned temperature (Haarnoja et al. 2018b): all lrs 3e-4, tau 5e-3,
 # target entropy -dim(A), twin Q with squared-error loss.
-_target_: sacrl.algos.sac.make_sac
+_target_: sacrl.algos.sac.SAC
 _partial_: true
-impl: fused         # fused: batched twin-Q update (fast); torchrl: TorchRL's SACLoss
 hidden_sizes: [256, 256]
 lr: 3.0e-4
 actor_lr: null       # null = lr

@@ -22,6 +22,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from sacrl import checkpoint as ckpt
+from sacrl.algos import SeedView
 from sacrl.envs import make_env, plain
 from sacrl.errors import ConfigError
 from sacrl.evaluation import evaluate
@@ -93,6 +94,8 @@ def load_policy(run_dir: Path, which: str = "last"):
     env_cfg = env_at(cfg.env, counters)
     probe = make_env(env_cfg, seed=0)
     algo = instantiate(cfg.algo, _convert_="all")(probe, device=torch.device("cpu"))
+    if hasattr(algo, "seed_state"):  # an off-policy algorithm: the run's seed, alone
+        algo = SeedView(algo)
     algo.load_state_dict(state["algo"])
     probe.close()
     return cfg, env_cfg, algo, counters

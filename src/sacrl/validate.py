@@ -6,6 +6,7 @@ from collections.abc import Callable
 from typing import Any
 
 import torch
+from hydra.utils import get_object
 from omegaconf import DictConfig
 
 from sacrl.envs.ant import validate_legs
@@ -154,16 +155,8 @@ def validate(cfg: DictConfig) -> None:
         f"larger than the budget total_frames={cfg.total_frames}",
     )
     _check(isinstance(cfg.seed, int), "seed", cfg.seed, "it must be an integer")
-    impl = cfg.algo.get("impl")
-    _check(impl in (None, "fused", "torchrl"), "algo.impl", impl, "use fused or torchrl")
     precision = cfg.algo.get("precision", "fp32")
     _check(precision in ("fp32", "bf16"), "algo.precision", precision, "use fp32 or bf16")
-    _check(
-        precision == "fp32" or impl == "fused",
-        "algo.precision",
-        precision,
-        f"bf16 is built into the fused update only (algo.impl={impl!r})",
-    )
     check_device(str(cfg.device))
     validate_env(cfg)
     validate_video(cfg)
@@ -171,22 +164,23 @@ def validate(cfg: DictConfig) -> None:
 
 
 def validate_seed_group(cfg: DictConfig) -> None:
-    """``seeds_per_process=K`` (issue 8): K seeds in one process, for the fused SAC and TD3
-    updates."""
+    """``seeds_per_process=K``: K seeds in one process, for an algorithm that trains K seeds
+    in one update (its ``_target_`` says so: ``many_seeds``)."""
     k = cfg.get("seeds_per_process", 1)
     _check(_positive_int(k), "seeds_per_process", k, "it must be an integer >= 1")
     if k == 1:
         return
     target = str(cfg.algo.get("_target_", ""))
-    stackable = target.endswith(("sac.make_sac", "td3.make_td3"))
+    try:
+        many = getattr(get_object(target), "many_seeds", False)
+    except (ImportError, AttributeError, ValueError):
+        many = False
     _check(
-        stackable and cfg.algo.get("impl", "fused") == "fused",
+        many,
         "seeds_per_process",
         k,
-        "several seeds in one process are built for algo=sac and algo=td3 with "
-        "algo.impl=fused only "
-        f"(this run's algo is {target.split('.')[-2] if '.' in target else target!r}, "
-        f"impl={cfg.algo.get('impl')!r}); use 1, or a multirun over seed=",
+        f"this run's algo ({target}) trains one seed a process; several seeds in one process "
+        "are for the native algorithms (algo=sac, sac_v, td3); use 1, or a multirun over seed=",
     )
 
 

@@ -1,4 +1,4 @@
-"""Every algo in conf/algo trains a tiny job (es on every env); sac_v and td3 save and load."""
+"""Every algo in conf/algo trains a tiny job (es on every env) and saves and loads its state."""
 
 from __future__ import annotations
 
@@ -10,16 +10,12 @@ import pytest
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from sacrl.algos.sac_fused import FusedSAC
-from sacrl.algos.sac_v import SACV
-from sacrl.algos.sac_v_fused import FusedSACV
-from sacrl.algos.td3 import TD3
-from sacrl.algos.td3_fused import FusedTD3
 from sacrl.app import config_dir
 from sacrl.envs import make_env
 from sacrl.run import train
 from tests.algos.reference import fixed_batch
 from tests.conftest import make_cfg
+from tests.helpers import build_algo, update_once
 
 ALGOS = sorted(p.stem for p in (Path(config_dir()) / "algo").glob("*.yaml") if p.stem != "es")
 ENVS = sorted(p.stem for p in (Path(config_dir()) / "env").glob("*.yaml"))
@@ -33,7 +29,8 @@ def test_tiny_job_runs(algo, env, tmp_path):
     with open(tmp_path / "metrics.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert int(rows[-1]["frames"]) == 300
-    assert float(rows[-1]["train/loss_qvalue"]) > 0
+    critic = rows[-1].get("train/loss_qvalue") or rows[-1]["train/loss_value"]  # DDPG: Q(s, a)
+    assert float(critic) > 0
     assert rows[-1]["eval/return_mean"]
 
 
@@ -60,28 +57,29 @@ def test_es_tiny_job_runs(env, tmp_path):
     assert [int(r["generation"]) for r in rows] == list(range(1, len(rows) + 1))
 
 
-@pytest.mark.parametrize("cls", [SACV, TD3, FusedTD3, FusedSAC, FusedSACV])
-def test_state_dict_round_trip(cls):
+@pytest.mark.parametrize("name", ALGOS)
+def test_state_round_trip(name):
+    """A seed's state through a checkpoint file into a new algorithm: the same policy, and
+    (optimiser moments, delay counters) the same next update."""
     env = make_env(make_cfg().env, seed=0)
     torch.manual_seed(0)
-    algo = cls(env, hidden_sizes=(32, 32))
+    algo = build_algo(name, env, hidden_sizes=(32, 32))
     batch = fixed_batch(env, 17)
     for _ in range(3):
-        algo.update(batch.clone())
+        update_once(algo, batch.clone())
     buf = io.BytesIO()
-    torch.save(algo.state_dict(), buf)  # as a checkpoint stores it
+    torch.save(algo.seed_state(0), buf)  # as a checkpoint stores it
     buf.seek(0)
     torch.manual_seed(1)  # different initial weights, all overwritten by the load
-    copy = cls(env, hidden_sizes=(32, 32))
-    copy.load_state_dict(torch.load(buf, weights_only=False))
+    copy = build_algo(name, env, hidden_sizes=(32, 32))
+    copy.load_seed_state(0, torch.load(buf, weights_only=False))
     td = env.reset()
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         torch.testing.assert_close(
-            copy.policy(td.clone())["action"], algo.policy(td.clone())["action"]
+            copy.policy(0)(td.clone())["action"], algo.policy(0)(td.clone())["action"]
         )
-    # the optimiser state and (TD3) the delay counter came along: the next update matches
     outs = []
     for agent in (algo, copy):
         torch.manual_seed(7)
-        outs.append(agent.update(batch.clone()))
+        outs.append(update_once(agent, batch.clone()))
     torch.testing.assert_close(outs[0].to_dict(), outs[1].to_dict())

@@ -1,24 +1,36 @@
-"""One SAC update against the 2018b paper's equations, computed here independently."""
+"""One SAC update against the 2018b paper's equations, computed here independently, for the
+native SAC (algo=sac) and TorchRL's SACLoss through the adapter (algo=torchrl_sac)."""
 
 from __future__ import annotations
 
 import pytest
 import torch
 from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from sacrl.algos.sac import make_sac
-from sacrl.algos.sac_fused import FusedSAC
+from sacrl.algos.sac import SAC
+from sacrl.algos.stack import Member
 from sacrl.envs import make_env
 from tests.algos.reference import fixed_batch, squashed_sample
 from tests.conftest import make_cfg
-from tests.helpers import assert_close_rounded
+from tests.helpers import assert_close_rounded, build_algo, update_once
 
 GAMMA, TAU = 0.9, 0.05
+IMPLS = ["sac", "torchrl_sac"]
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def env():
     return make_env(make_cfg().env, seed=0)
+
+
+def make(env, name: str, **kwargs):
+    torch.manual_seed(0)
+    if name == "sac":
+        return build_algo("sac", env, hidden_sizes=(32, 32), **kwargs)
+    over = [f"loss.{k}={v}" for k, v in kwargs.items() if k not in ("gamma", "tau")]
+    own = {k: v for k, v in kwargs.items() if k in ("gamma", "tau")}
+    return build_algo("torchrl_sac", env, *over, hidden_sizes=(32, 32), **own)
 
 
 class Nets:
@@ -26,26 +38,30 @@ class Nets:
 
     def __init__(self, algo):
         self.algo = algo
-        if isinstance(algo, FusedSAC):
-            self.actor_mlp = algo.actor_net[0]
-            self.log_alpha, self.target_entropy = algo.log_alpha, algo.target_entropy
+        if isinstance(algo, SAC):
+            self.actor_mlp = Member(algo.actor, 0)
+            self.log_alpha, self.target_entropy = algo.log_alpha[0], algo.target_entropy
         else:
-            self.actor_mlp = algo.policy.module[0].module[0]
+            self.actor_mlp = algo.policy(0).module[0].module[0]
             self.log_alpha, self.target_entropy = algo.loss.log_alpha, algo.loss.target_entropy
 
     def q(self, i: int, obs, act, target: bool = False):
         x = torch.cat([obs, act], -1)
-        if isinstance(self.algo, FusedSAC):
-            return (self.algo.q_target if target else self.algo.q)(x)[i].squeeze(-1)
+        if isinstance(self.algo, SAC):
+            return (self.algo.q_target if target else self.algo.q)(x[None])[0, i].squeeze(-1)
         loss = self.algo.loss
         params = loss.target_qvalue_network_params if target else loss.qvalue_network_params
         with params[i].to_module(loss.qvalue_network):
             return loss.qvalue_network.module.net(x).squeeze(-1)
 
+    def actor_params(self) -> torch.Tensor:
+        if isinstance(self.algo, SAC):
+            return self.algo.actor.flat.data.clone()
+        return torch.cat([p.detach().flatten() for p in self.actor_mlp.parameters()])
+
     def q_params(self, target: bool = False) -> torch.Tensor:
-        if isinstance(self.algo, FusedSAC):
-            net = self.algo.q_target if target else self.algo.q
-            return torch.cat([p.detach().flatten() for p in net.parameters()])
+        if isinstance(self.algo, SAC):
+            return (self.algo.q_target if target else self.algo.q).flat.data.clone()
         loss = self.algo.loss
         params = loss.target_qvalue_network_params if target else loss.qvalue_network_params
         return torch.cat([p.detach().flatten() for p in params.values(True, True)])
@@ -74,34 +90,29 @@ def expected_losses(nets: Nets, batch: TensorDict, seed: int) -> dict[str, torch
     }
 
 
-IMPLS = ["fused", "torchrl"]
-
-
-@pytest.mark.parametrize("impl", IMPLS)
-def test_update_matches_paper_equations(env, impl):
-    torch.manual_seed(0)
-    algo = make_sac(env, impl=impl, hidden_sizes=(32, 32), gamma=GAMMA, tau=TAU)
+@pytest.mark.parametrize("name", IMPLS)
+def test_update_matches_paper_equations(env, name):
+    algo = make(env, name, gamma=GAMMA, tau=TAU)
     nets = Nets(algo)
     batch = fixed_batch(env)
     want = expected_losses(nets, batch, seed=123)
     torch.manual_seed(123)
-    got = algo.update(batch.clone())
+    got = update_once(algo, batch.clone())
     for key, value in want.items():
         assert_close_rounded(got[key], value.detach(), terms=17)
     assert nets.target_entropy == -env.action_spec.shape[-1]
 
 
-@pytest.mark.parametrize("impl", IMPLS)
-def test_update_moves_parameters_and_targets_by_tau(env, impl):
-    torch.manual_seed(0)
-    algo = make_sac(env, impl=impl, hidden_sizes=(32, 32), gamma=GAMMA, tau=TAU)
+@pytest.mark.parametrize("name", IMPLS)
+def test_update_moves_parameters_and_targets_by_tau(env, name):
+    algo = make(env, name, gamma=GAMMA, tau=TAU)
     nets = Nets(algo)
-    actor0 = torch.cat([p.detach().flatten().clone() for p in nets.actor_mlp.parameters()])
+    actor0 = nets.actor_params()
     q0, target0 = nets.q_params().clone(), nets.q_params(target=True).clone()
     assert torch.equal(q0, target0)
     alpha0 = nets.log_alpha.item()
-    algo.update(fixed_batch(env))
-    actor1 = torch.cat([p.detach().flatten() for p in nets.actor_mlp.parameters()])
+    update_once(algo, fixed_batch(env))
+    actor1 = nets.actor_params()
     q1 = nets.q_params()
     assert not torch.allclose(actor1, actor0) and not torch.allclose(q1, q0)
     assert nets.log_alpha.item() != alpha0
@@ -109,74 +120,80 @@ def test_update_moves_parameters_and_targets_by_tau(env, impl):
     torch.testing.assert_close(nets.q_params(target=True), (1 - TAU) * target0 + TAU * q1)
 
 
-@pytest.mark.parametrize("impl", IMPLS)
-def test_fixed_temperature_keeps_alpha(env, impl):
-    algo = make_sac(env, impl=impl, hidden_sizes=(32, 32), learn_alpha=False, alpha_init=0.1)
-    out = algo.update(fixed_batch(env))
+FIXED = {"sac": dict(learn_alpha=False), "torchrl_sac": dict(fixed_alpha=True)}
+
+
+@pytest.mark.parametrize("name", IMPLS)
+def test_fixed_temperature_keeps_alpha(env, name):
+    algo = make(env, name, alpha_init=0.1, **FIXED[name])
+    out = update_once(algo, fixed_batch(env))
     assert out["alpha"].item() == pytest.approx(0.1)
-    algo.update(fixed_batch(env))
+    update_once(algo, fixed_batch(env))
     assert Nets(algo).log_alpha.exp().item() == pytest.approx(0.1)
 
 
-def test_implementations_agree_step_by_step(env):
-    """Same initial weights and noise: fused and TorchRL give the same losses for 5 steps."""
-    torch.manual_seed(0)
-    fused = make_sac(env, impl="fused", hidden_sizes=(32, 32))
-    ref = make_sac(env, impl="torchrl", hidden_sizes=(32, 32))
-    ref.policy.module[0].module.load_state_dict(fused.actor_net.state_dict())
+def copy_into_torchrl(native: SAC, ref) -> None:
+    """Give TorchRL's SACLoss the native SAC's weights (actor, twin Q and its targets)."""
+    lone = native.seed_state(0)
+    ref.policy(0).module[0].module.load_state_dict(lone["actor"])
     for i in range(2):
-        for j, (w, b) in enumerate(fused.q.layers()):
+        for j, (w, b) in enumerate(native.q.layers):
             for params in (ref.loss.qvalue_network_params, ref.loss.target_qvalue_network_params):
                 layer = params[i]["module", "net", str(2 * j)]
                 layer["weight"].data.copy_(w[i])
                 layer["bias"].data.copy_(b[i, 0])
+
+
+def test_implementations_agree_step_by_step(env):
+    """Same initial weights and noise: native and TorchRL give the same losses for 5 steps."""
+    native, ref = make(env, "sac"), make(env, "torchrl_sac")
+    copy_into_torchrl(native, ref)
     for step in range(5):
         batch = fixed_batch(env)
         torch.manual_seed(step)
-        a = fused.update(batch.clone())
+        a = update_once(native, batch.clone())
         torch.manual_seed(step)
-        b = ref.update(batch.clone())
+        b = update_once(ref, batch.clone())
         for key in ("loss_qvalue", "loss_actor", "loss_alpha", "alpha"):
             assert_close_rounded(a[key], b[key], steps=step + 1, terms=17)
 
 
 def test_acting_policy_samples_the_squashed_gaussian(env):
     """The collector's policy: tanh(mu + sigma eps) when exploring, tanh(mu) in evaluation."""
-    from torchrl.envs.utils import ExplorationType, set_exploration_type
-
-    algo = make_sac(env, impl="fused", hidden_sizes=(32, 32))
-    td = env.reset()
-    loc, scale = algo.actor_net(td["observation"])
+    algo = make(env, "sac")
+    policy, td = algo.policy(0), env.reset()
+    loc, log_std = Member(algo.actor, 0)(td["observation"]).chunk(2, -1)
+    scale = log_std.clamp(-20, 2).exp()
     with set_exploration_type(ExplorationType.DETERMINISTIC):
-        torch.testing.assert_close(algo.policy(td.clone())["action"], torch.tanh(loc))
+        torch.testing.assert_close(policy(td.clone())["action"], torch.tanh(loc))
     torch.manual_seed(5)
     eps = torch.randn_like(loc)
     torch.manual_seed(5)
     with set_exploration_type(ExplorationType.RANDOM):
-        action = algo.policy(td.clone())["action"]
+        action = policy(td.clone())["action"]
     torch.testing.assert_close(action, torch.tanh(loc + scale * eps))
     assert not torch.allclose(action, torch.tanh(loc))
 
 
-def test_bf16_update_stays_close_to_fp32_and_keeps_fp32_state():
+def test_bf16_update_stays_close_to_fp32_and_keeps_fp32_state(env):
     """precision=bf16: the same losses and gradients as fp32 up to bf16 rounding of the
     hidden layers (a few per mille); parameters, gradients and Adam moments stay fp32."""
-    env = make_env(make_cfg().env, seed=0)
     torch.manual_seed(0)
-    fp32 = FusedSAC(env, hidden_sizes=(64, 64))
+    fp32 = build_algo("sac", env, hidden_sizes=(64, 64))
     torch.manual_seed(0)
-    bf16 = FusedSAC(env, hidden_sizes=(64, 64), precision="bf16")
+    bf16 = build_algo("sac", env, hidden_sizes=(64, 64), precision="bf16")
     batch = fixed_batch(env, 64)
     torch.manual_seed(1)
-    a = fp32.update(batch)
+    a = update_once(fp32, batch)
     torch.manual_seed(1)
-    b = bf16.update(batch)
+    b = update_once(bf16, batch)
     for key in ("loss_qvalue", "loss_actor"):
         assert b[key].dtype == torch.float32
         assert b[key].item() == pytest.approx(a[key].item(), rel=1e-2)
     assert b["loss_qvalue"].item() != a["loss_qvalue"].item()  # bf16 did run
-    for mine, theirs in ((bf16.flat_q, fp32.flat_q), (bf16.flat_actor, fp32.flat_actor)):
+    for mine, theirs in ((bf16.q, fp32.q), (bf16.actor, fp32.actor)):
+        mine, theirs = mine.flat.data, theirs.flat.data
         assert mine.dtype == mine.grad.dtype == torch.float32
         error = (mine.grad - theirs.grad).norm() / theirs.grad.norm()
         assert 0 < error < 0.05
-    assert bf16.optimizer.state[bf16.flat_q]["exp_avg"].dtype == torch.float32
+    assert bf16.optimizer.state[bf16.q.flat.data]["exp_avg"].dtype == torch.float32

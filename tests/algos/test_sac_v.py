@@ -1,18 +1,20 @@
-"""SAC-V's three losses against the 2018 paper's equations, computed here independently."""
+"""The native SAC-V (algo=sac_v) against the 2018 paper's equations, computed here
+independently, and against the TorchRL LossModule (algo=torchrl_sac_v) step by step."""
 
 from __future__ import annotations
 
 import pytest
 import torch
-from tensordict import TensorDict
 
-from sacrl.algos.sac_v import SACV
+from sacrl.algos.base import unpack
+from sacrl.algos.stack import Member
 from sacrl.envs import make_env
 from tests.algos.reference import fixed_batch, sac_v_paper_losses
 from tests.conftest import make_cfg
-from tests.helpers import assert_close_rounded
+from tests.helpers import assert_close_rounded, build_algo, update_once
 
 GAMMA, TAU, ALPHA, REWARD_SCALE = 0.9, 0.05, 0.3, 2.5
+KW = dict(hidden_sizes=(32, 32), gamma=GAMMA, tau=TAU)
 
 
 @pytest.fixture(scope="module")
@@ -20,29 +22,18 @@ def env():
     return make_env(make_cfg().env, seed=0)
 
 
-def make_algo(env, **kwargs) -> SACV:
+def make_algo(env, **kwargs):
     torch.manual_seed(0)
-    kw = dict(gamma=GAMMA, tau=TAU, alpha=ALPHA, reward_scale=REWARD_SCALE)
-    return SACV(env, hidden_sizes=(32, 32), **{**kw, **kwargs})
+    kw = dict(alpha=ALPHA, reward_scale=REWARD_SCALE)
+    return build_algo("sac_v", env, **KW, **{**kw, **kwargs})
 
 
-def expected_losses(algo: SACV, batch: TensorDict, seed: int, actor_q: str) -> dict:
-    loss = algo.loss
-    actor_net = algo.policy.module[0].module[0]  # the MLP under the Gaussian head
-
-    def q(i, obs, act):
-        with loss.qvalue_network_params[i].to_module(loss.qvalue_network):
-            return loss.qvalue_network.module.net(torch.cat([obs, act], -1)).squeeze(-1)
-
-    def v(params, obs):
-        with params.to_module(loss.value_network):
-            return loss.value_network.module(obs).squeeze(-1)
-
+def expected_losses(algo, batch, seed, actor_q):
     nets = {
-        "actor": actor_net,
-        "q": q,
-        "v": lambda obs: v(loss.value_network_params, obs),
-        "v_target": lambda obs: v(loss.target_value_network_params, obs),
+        "actor": Member(algo.actor, 0),
+        "q": lambda i, obs, act: Member(algo.q, i)(torch.cat([obs, act], -1)).squeeze(-1),
+        "v": lambda obs: Member(algo.v, 0)(obs).squeeze(-1),
+        "v_target": lambda obs: Member(algo.v_target, 0)(obs).squeeze(-1),
     }
     return sac_v_paper_losses(
         nets, batch, seed, actor_q, alpha=ALPHA, reward_scale=REWARD_SCALE, gamma=GAMMA
@@ -57,57 +48,67 @@ def test_losses_match_paper_equations(env, n, actor_q):
     with torch.no_grad():
         want = expected_losses(algo, batch, seed=123, actor_q=actor_q)
     torch.manual_seed(123)
-    got = algo.update(batch.clone())
+    got = update_once(algo, batch.clone())
     for key, value in want.items():
         assert_close_rounded(got[key], value, terms=17, msg=key)
     assert got["alpha"].item() == pytest.approx(ALPHA)
 
 
-def _grads(params) -> list[torch.Tensor | None]:
-    return [p.grad for p in params.values(True, True)]
-
-
 def test_each_loss_reaches_only_its_own_network(env):
     algo = make_algo(env)
-    loss = algo.loss
-    groups = {
-        "loss_actor": loss.actor_network_params,
-        "loss_qvalue": loss.qvalue_network_params,
-        "loss_value": loss.value_network_params,
-    }
-    out = loss(fixed_batch(env))
-    for key in groups:
-        for params in groups.values():
-            for p in params.values(True, True):
-                p.grad = None
-        out[key].backward(retain_graph=True)
-        for other_key, params in groups.items():
-            touched = [g is not None and bool(g.abs().sum() > 0) for g in _grads(params)]
-            assert any(touched) if other_key == key else not any(touched), (key, other_key)
-    assert not any(p.requires_grad for p in loss.target_value_network_params.values(True, True))
+    nets = {"loss_actor": algo.actor, "loss_qvalue": algo.q, "loss_value": algo.v}
+    tensors = [t.unsqueeze(0) for t in unpack(fixed_batch(env), "cpu")]
+    out = algo.losses(*tensors, algo.draw_noise(1, 17))
+    for key in nets:
+        for net in nets.values():
+            net.flat.data.grad.zero_()
+        out[key].sum().backward(retain_graph=True)
+        for other, net in nets.items():
+            assert bool(net.flat.data.grad.abs().sum() > 0) == (other == key), (key, other)
 
 
-def test_only_v_has_a_target_network(env):
+def test_update_moves_only_target_v_by_tau(env):
     algo = make_algo(env)
-    targets = [name for name, _ in algo.loss.named_children() if name.startswith("target_")]
-    assert targets == ["target_value_network_params"]
-    assert algo.target_update._target_names == ["target_value_network_params"]
-    assert not [k for k in algo.loss.state_dict() if k.startswith(("target_actor", "target_q"))]
-
-
-def test_update_moves_target_v_by_tau(env):
-    algo = make_algo(env)
-    loss = algo.loss
-    v0 = loss.value_network_params.clone()
-    target0 = loss.target_value_network_params.clone()
-    algo.update(fixed_batch(env))
-    v1 = loss.value_network_params.detach()
-    assert not torch.allclose(v1["module", "0", "weight"], v0["module", "0", "weight"])
-    # Polyak: target <- (1 - tau) target + tau * V (the weights after the step)
-    want = target0.apply(lambda t, o: (1 - TAU) * t + TAU * o, v1)
-    torch.testing.assert_close(loss.target_value_network_params.to_dict(), want.to_dict())
+    v0, target0 = algo.v.flat.data.clone(), algo.v_target.flat.data.clone()
+    update_once(algo, fixed_batch(env))
+    v1 = algo.v.flat.data
+    assert not torch.allclose(v1, v0)
+    torch.testing.assert_close(algo.v_target.flat.data, (1 - TAU) * target0 + TAU * v1)
+    assert set(algo.state_parts) == {"actor", "q", "v", "v_target"}  # V's is the only target
 
 
 def test_rejects_unknown_actor_q(env):
     with pytest.raises(ValueError, match="actor_q"):
         make_algo(env, actor_q="mean")
+
+
+def copy_into_torchrl(native, ref) -> None:
+    """Give the TorchRL-side SAC-V the native one's weights (actor, twin Q, V, target V)."""
+    lone = native.seed_state(0)
+    ref.policy(0).module[0].module.load_state_dict(lone["actor"])
+    loss = ref.loss
+    for i in range(2):
+        for j, (w, b) in enumerate(native.q.layers):
+            layer = loss.qvalue_network_params[i]["module", "net", str(2 * j)]
+            layer["weight"].data.copy_(w[i])
+            layer["bias"].data.copy_(b[i, 0])
+    for params, key in ((loss.value_network_params, "v"),
+                        (loss.target_value_network_params, "v_target")):  # fmt: skip
+        for name, p in lone[key].items():
+            layer, kind = name.split(".")
+            params["module", layer, kind].data.copy_(p)
+
+
+def test_agrees_with_the_torchrl_loss_step_by_step(env):
+    native = make_algo(env)
+    over = [f"loss.alpha={ALPHA}", f"loss.reward_scale={REWARD_SCALE}"]
+    ref = build_algo("torchrl_sac_v", env, *over, **KW)
+    copy_into_torchrl(native, ref)
+    for step in range(4):
+        batch = fixed_batch(env, 17)
+        torch.manual_seed(step)
+        a = update_once(native, batch.clone())
+        torch.manual_seed(step)
+        b = update_once(ref, batch.clone())
+        for key in ("loss_actor", "loss_qvalue", "loss_value", "entropy"):
+            assert_close_rounded(a[key], b[key], steps=step + 1, terms=17, msg=key)

@@ -1,99 +1,108 @@
-"""SAC with learned (or fixed) temperature: Haarnoja et al. 2018b, TorchRL's ``SACLoss``.
+"""SAC with learned (or fixed) temperature: Haarnoja et al. 2018b (arXiv 1812.05905), for
+K >= 1 seeds in one update (a lone run is K = 1).
 
-Twin Q networks with Polyak-averaged targets; the critic loss is squared error (``l2``), as
-in the paper, not TorchRL's smooth-L1 default. TorchRL's critic loss is
-``sum_i mean_b (Q_i - y)^2``, i.e. twice the paper's J_Q per network; Adam is invariant to
-that constant factor.
+Twin Q networks with Polyak-averaged targets; the critic loss is squared error, as in the
+paper, summed over the twins: ``sum_i mean_b (Q_i - y)^2``, twice the paper's J_Q per
+network (Adam is invariant to that constant factor). Seed k's actor is member k of a stack
+over K, its twin Q networks members 2k and 2k+1 of a stack over 2K, its temperature
+``log_alpha[k]``. One backward and one fused Adam step train every network of every seed;
+the Polyak step is one ``lerp_``. No tensordict work happens inside the step, so it also
+compiles cleanly (``compile=true``). TorchRL's ``SACLoss`` runs through ``torchrl_loss.py``
+(``algo=torchrl_sac``; the tests check both against the paper and each other).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import torch
-from tensordict import TensorDictBase
-from torchrl.objectives import SACLoss, SoftUpdate
 
-from sacrl.algos import nets
-
-
-def make_sac(env, *, impl: str = "fused", **kwargs):
-    """``impl=fused`` (the fast default, ``sac_fused.py``) or ``impl=torchrl`` (``SACLoss``)."""
-    if impl == "fused":
-        from sacrl.algos.sac_fused import FusedSAC
-
-        return FusedSAC(env, **kwargs)
-    if impl == "torchrl":
-        return SAC(env, **kwargs)
-    raise ValueError(f"algo.impl={impl!r} is invalid: use fused or torchrl")
+from sacrl.algos.base import SeedAlgo, legacy_impl
+from sacrl.algos.policies import gaussian_head, squash, squashed_gaussian_policy
+from sacrl.algos.stack import Flat, Member
 
 
-class SAC:
-    """SAC (v2) on TorchRL's ``SACLoss``: actor, twin Q, temperature, one optimiser."""
+class SAC(SeedAlgo):
+    """Actor, twin Q and target twin Q, temperature; hyperparameters from conf/algo/sac.yaml."""
 
-    def __init__(
-        self,
-        env,
-        *,
-        hidden_sizes: Sequence[int] = (256, 256),
-        lr: float = 3e-4,
-        actor_lr: float | None = None,
-        critic_lr: float | None = None,
-        alpha_lr: float | None = None,
-        gamma: float = 0.99,
-        tau: float = 0.005,
-        alpha_init: float = 1.0,
-        learn_alpha: bool = True,
-        target_entropy: float | str = "auto",
-        compile: bool = False,
-        precision: str = "fp32",
-        device: str | torch.device = "cpu",
-    ):
-        if precision != "fp32":
-            raise ValueError(f"algo.precision={precision!r} needs algo.impl=fused")
-        self.device = torch.device(device)
-        self.policy = nets.tanh_gaussian_actor(env, hidden_sizes, self.device)
-        qnet = nets.qvalue(env, hidden_sizes, self.device)
-        self.loss = SACLoss(
-            actor_network=self.policy,
-            qvalue_network=qnet,
-            num_qvalue_nets=2,
-            loss_function="l2",
-            alpha_init=alpha_init,
-            fixed_alpha=not learn_alpha,
-            target_entropy=target_entropy,
-            action_spec=env.action_spec,
-        )
-        self.loss.make_value_estimator(gamma=gamma)
-        self.target_update = SoftUpdate(self.loss, tau=tau)
-        groups = [
-            {
-                "params": list(self.loss.actor_network_params.values(True, True)),
-                "lr": actor_lr or lr,
-            },
-            {
-                "params": list(self.loss.qvalue_network_params.values(True, True)),
-                "lr": critic_lr or lr,
-            },
-        ]
+    keys = ("loss_qvalue", "loss_actor", "loss_alpha", "alpha", "entropy")
+    noise_draws = 2  # a' ~ pi(.|s') for the target, then a ~ pi(.|s) for actor and alpha
+
+    def __init__(self, env, *, hidden_sizes: Sequence[int], lr: float, actor_lr: float | None,
+                 critic_lr: float | None, alpha_lr: float | None, gamma: float, tau: float,
+                 alpha_init: float, learn_alpha: bool, target_entropy: float | str,
+                 compile: bool, precision: str, seeds: int = 1, device="cpu"):  # fmt: skip
+        super().__init__(env, seeds, device, precision)
+        self.gamma, self.tau = gamma, tau
+        o, a, hidden = self.obs_dim, self.act_dim, list(hidden_sizes)
+        # a lone run saves the actor as Sequential(MLP, head)
+        self.actor = self.mlp([o, *hidden, 2 * a], prefix="0.", fp32_out=False)
+        self.q = self.mlp([o + a, *hidden, 1], twins=2, lone="stack")
+        self.q_target = self.q.target()
+        log_alpha = torch.full((self.seeds,), math.log(alpha_init), device=self.device)
+        self.alpha_part = Flat({"log_alpha": log_alpha}, self.seeds, {"log_alpha": ()},
+                               grad=learn_alpha, bare=True)  # fmt: skip
+        (self.log_alpha,) = self.alpha_part.tensors
+        self.target_entropy = float(-a if target_entropy == "auto" else target_entropy)
+        self.state_parts = {
+            "actor": self.actor.flat,
+            "q": self.q.flat,
+            "q_target": self.q_target.flat,
+            "log_alpha": self.alpha_part,
+        }
+        groups = [(self.actor.flat, actor_lr or lr), (self.q.flat, critic_lr or lr)]
         if learn_alpha:
-            groups.append({"params": [self.loss.log_alpha], "lr": alpha_lr or lr})
-        self.optimizer = torch.optim.Adam(groups, lr=lr)
-        self._loss_fn = torch.compile(self.loss) if compile else self.loss
+            groups.append((self.alpha_part, alpha_lr or lr))
+        self.optimizer = self.adam("optimizer", groups)
+        self.grads = [part.data.grad for part, _ in groups]
+        if compile:
+            self.step = torch.compile(self.step)
 
-    def update(self, batch: TensorDictBase) -> TensorDictBase:
-        """One gradient step on every network; returns the loss terms, alpha and entropy."""
-        out = self._loss_fn(batch)
-        total = out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]
-        self.optimizer.zero_grad(set_to_none=True)
-        total.backward()
+    def policy(self, k: int):
+        """Seed k's collector policy: its own actor, exploring with the global RNG (which
+        the loop swaps to seed k's stream around seed k's collection)."""
+        return squashed_gaussian_policy(Member(self.actor, k), self.low, self.high)
+
+    def sample(self, obs: torch.Tensor, eps: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Each seed's reparameterised action at ``obs`` [K, B, o] for the noise ``eps``."""
+        loc, scale = gaussian_head(self.actor(obs))
+        return squash(loc, scale, eps, self.low, self.high)
+
+    def losses(self, obs, act, reward, next_obs, terminated, noise) -> dict[str, torch.Tensor]:
+        """The K seeds' loss terms, each [K]; inputs lead with the seed axis."""
+        alpha = self.log_alpha.detach().exp()
+        with torch.no_grad():  # y = r + gamma (1 - d) (min_i Q'_i(s', a') - alpha log pi(a'|s'))
+            next_act, next_logp = self.sample(next_obs, noise[:, 0])
+            q_next = self.q_target(torch.cat([next_obs, next_act], -1)).squeeze(-1).min(1)[0]
+            y = reward + self.gamma * (1 - terminated) * (q_next - alpha[:, None] * next_logp)
+        act_pi, logp = self.sample(obs, noise[:, 1])
+        q_data = self.q(torch.cat([obs, act], -1)).squeeze(-1)
+        q_pi = self.q(torch.cat([obs, act_pi], -1), detach=True).squeeze(-1).min(1)[0]
+        entropy_gap = logp.detach() + self.target_entropy
+        return {
+            "loss_qvalue": (q_data - y[:, None]).pow(2).mean(-1).sum(-1),  # J_Q, both twins
+            "loss_actor": (alpha[:, None] * logp - q_pi).mean(-1),  # J_pi
+            "loss_alpha": -(self.log_alpha[:, None] * entropy_gap).mean(-1),  # J(alpha)
+            "alpha": alpha,
+            "entropy": -logp.detach().mean(-1),
+        }
+
+    def step(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
+        with self.precision:
+            out = self.losses(obs, act, reward, next_obs, terminated, noise)
+        torch._foreach_zero_(self.grads)  # in place: the parameters' grads are views
+        (out["loss_qvalue"] + out["loss_actor"] + out["loss_alpha"]).sum().backward()
         self.optimizer.step()
-        self.target_update.step()
-        return out.detach()
+        with torch.no_grad():
+            self.q_target.flat.data.lerp_(self.q.flat.data, self.tau)
+        return torch.stack([out[key].detach() for key in self.keys], -1)
 
-    def state_dict(self) -> dict:
-        return {"loss": self.loss.state_dict(), "optimizer": self.optimizer.state_dict()}
 
-    def load_state_dict(self, state: dict) -> None:
-        self.loss.load_state_dict(state["loss"])
-        self.optimizer.load_state_dict(state["optimizer"])
+def make_sac(env, *, impl: str = "fused", **kwargs) -> SAC:
+    """The ``_target_`` of run folders written before SAC was written once (``algo.impl``)."""
+    legacy_impl(impl, "sac")
+    return SAC(env, **kwargs)
+
+
+make_sac.many_seeds = True

@@ -1,9 +1,8 @@
-"""SAC with a state-value network: Haarnoja et al. 2018 (arXiv 1801.01290), as written.
+"""SAC with a state-value network: Haarnoja et al. 2018 (arXiv 1801.01290), as written, for
+K >= 1 seeds in one update.
 
-TorchRL's ``SACLoss`` with a value network is not this paper (it trains each Q on half the
-batch, builds V's target from target Qs and fails on odd batch sizes), so the loss is our
-own ``LossModule``. Networks: a tanh-Gaussian actor, two Q networks, V and a Polyak-averaged
-target V; only V has a target network (paper, Sec. 4.2). The losses, each on the full batch:
+Networks: a tanh-Gaussian actor, two Q networks, V and a Polyak-averaged target V; only V
+has a target network (paper, Sec. 4.2). The losses, each on the full batch:
 
     J_V(psi)  = E_s[ 1/2 (V(s) - (min_i Q_i(s, a~pi) - alpha log pi(a|s)))^2 ]        (Eq. 5)
     J_Q(th_i) = E_(s,a)[ 1/2 (Q_i(s, a) - (r_s r + gamma (1 - d) V_target(s')))^2 ]  (Eq. 7, 8)
@@ -14,219 +13,108 @@ a ~ pi(.|s) serves both Eq. 5 (detached) and Eq. 12.
 
 Temperature and reward scale. The paper has no alpha: it multiplies rewards by a scale r_s
 (5 for Ant in the authors' settings; report 000's temperature knob). Both are here, and
-``alpha`` is fixed. With alpha = 1 and
-rewards times r_s, dividing the soft Bellman equations by r_s shows Q / r_s and V / r_s are
-the soft values for alpha = 1 / r_s with unscaled rewards, and J_pi is r_s times the
-alpha = 1 / r_s objective: same optimum, value functions scaled by r_s. So reward_scale r_s
-at alpha 1 is alpha = 1 / r_s up to that scaling (and Adam is nearly invariant to it).
+``alpha`` is fixed. With alpha = 1 and rewards times r_s, dividing the soft Bellman
+equations by r_s shows Q / r_s and V / r_s are the soft values for alpha = 1 / r_s with
+unscaled rewards, and J_pi is r_s times the alpha = 1 / r_s objective: same optimum, value
+functions scaled by r_s. So reward_scale r_s at alpha 1 is alpha = 1 / r_s up to that
+scaling (and Adam is nearly invariant to it).
+
+TorchRL's ``SACLoss`` with a value network is not this paper (it trains each Q on half the
+batch and builds V's target from target Qs), so the TorchRL side is our own ``LossModule``
+(``sac_v_loss.py``, ``algo=torchrl_sac_v``); the tests run both against the paper.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import torch
-from tensordict import TensorDict, TensorDictBase, TensorDictParams
-from tensordict.nn import TensorDictModule
-from tensordict.utils import NestedKey
-from torchrl.envs.utils import ExplorationType, set_exploration_type
-from torchrl.modules.distributions.utils import rsample_and_log_prob
-from torchrl.objectives import LossModule, SoftUpdate, ValueEstimators
-from torchrl.objectives.utils import dispatch_value_estimator
 
-from sacrl.algos import nets
+from sacrl.algos.base import SeedAlgo, legacy_impl
+from sacrl.algos.policies import gaussian_head, squash, squashed_gaussian_policy
+from sacrl.algos.stack import Member
 
 ACTOR_Q = ("min", "q1")
 
 
-class SACVLoss(LossModule):
-    """The three losses of SAC-V (2018), each reaching only its own network's parameters."""
+class SACV(SeedAlgo):
+    """Actor, twin Q, V and target V; fixed temperature; from conf/algo/sac_v.yaml."""
 
-    @dataclass
-    class _AcceptedKeys:
-        action: NestedKey = "action"
-        value: NestedKey = "state_value"
-        state_action_value: NestedKey = "state_action_value"
-        reward: NestedKey = "reward"
-        done: NestedKey = "done"
-        terminated: NestedKey = "terminated"
+    keys = ("loss_actor", "loss_qvalue", "loss_value", "alpha", "entropy")
+    noise_draws = 1  # a ~ pi(.|s), for Eq. 5 and Eq. 12
 
-    default_keys = _AcceptedKeys
-    tensor_keys: _AcceptedKeys
-    default_value_estimator = ValueEstimators.TD0
-
-    actor_network: TensorDictModule
-    actor_network_params: TensorDictParams
-    target_actor_network_params: TensorDictParams
-    qvalue_network: TensorDictModule
-    qvalue_network_params: TensorDictParams
-    target_qvalue_network_params: TensorDictParams
-    value_network: TensorDictModule
-    value_network_params: TensorDictParams
-    target_value_network_params: TensorDictParams
-
-    def __init__(
-        self,
-        actor_network: TensorDictModule,
-        qvalue_networks: Sequence[TensorDictModule],
-        value_network: TensorDictModule,
-        *,
-        alpha: float = 1.0,
-        reward_scale: float = 1.0,
-        actor_q: str = "min",
-    ):
+    def __init__(self, env, *, hidden_sizes: Sequence[int], lr: float, actor_lr: float | None,
+                 critic_lr: float | None, value_lr: float | None, gamma: float, tau: float,
+                 alpha: float, reward_scale: float, actor_q: str, precision: str,
+                 seeds: int = 1, device="cpu"):  # fmt: skip
         if actor_q not in ACTOR_Q:
             raise ValueError(f"actor_q must be one of {ACTOR_Q}, got {actor_q!r}")
-        super().__init__()
-        self.convert_to_functional(actor_network, "actor_network")
-        qs = list(qvalue_networks)
-        self.convert_to_functional(qs, "qvalue_network", expand_dim=len(qs))
-        self.convert_to_functional(value_network, "value_network", create_target_params=True)
-        device = next(iter(self.parameters())).device
-        self.register_buffer("alpha", torch.tensor(float(alpha), device=device))
-        self.register_buffer("reward_scale", torch.tensor(float(reward_scale), device=device))
-        self.actor_q = actor_q
-        self.num_qvalue_nets = len(qs)
-
-    def make_value_estimator(self, value_type: ValueEstimators = None, **hyperparams):
-        """TD(0): the target r + gamma (1 - terminated) V_target(s') of Eq. 8."""
-        value_type, hp = self._prepare_value_estimator_kwargs(value_type, **hyperparams)
-        if value_type is None:
-            return self
-        keys = {k: getattr(self.tensor_keys, k) for k in ("value", "reward", "done", "terminated")}
-        dispatch_value_estimator(
-            self, value_type, supported=(ValueEstimators.TD0,), tensor_keys=keys, **hp
-        )
-        return self
-
-    def _q(self, i: int, obs: torch.Tensor, action: torch.Tensor, detach: bool) -> torch.Tensor:
-        params = self.qvalue_network_params[i]
-        td = TensorDict({"observation": obs, self.tensor_keys.action: action}, obs.shape[:-1])
-        with (params.detach() if detach else params).to_module(self.qvalue_network):
-            return self.qvalue_network(td)[self.tensor_keys.state_action_value].squeeze(-1)
-
-    def _v(self, obs: torch.Tensor, params: TensorDictBase) -> torch.Tensor:
-        td = TensorDict({"observation": obs}, obs.shape[:-1])
-        with params.to_module(self.value_network):
-            return self.value_network(td)[self.tensor_keys.value].squeeze(-1)
-
-    def _policy_sample(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
-        """a = f(eps; s) reparameterised, and log pi(a|s) of that same draw."""
-        with (
-            set_exploration_type(ExplorationType.RANDOM),
-            self.actor_network_params.to_module(self.actor_network),
-        ):
-            dist = self.actor_network.get_dist(tensordict.select(*self.actor_network.in_keys))
-            return rsample_and_log_prob(dist)
-
-    def qvalue_loss(self, tensordict: TensorDictBase) -> torch.Tensor:
-        """Eq. 7-8, summed over the Q networks; each Q sees the whole batch."""
-        obs, action = tensordict["observation"], tensordict[self.tensor_keys.action]
-        nxt = tensordict["next"]
-        with torch.no_grad():
-            v_next = self._v(nxt["observation"], self.target_value_network_params)
-        td = TensorDict(
-            {
-                "next": {
-                    self.tensor_keys.reward: self.reward_scale * nxt[self.tensor_keys.reward],
-                    self.tensor_keys.done: nxt[self.tensor_keys.done],
-                    self.tensor_keys.terminated: nxt[self.tensor_keys.terminated],
-                }
-            },
-            tensordict.batch_size,
-        )
-        target = self.value_estimator.value_estimate(td, next_value=v_next.unsqueeze(-1))
-        target = target.squeeze(-1)
-        losses = [
-            0.5 * (self._q(i, obs, action, detach=False) - target).pow(2).mean()
-            for i in range(self.num_qvalue_nets)
-        ]
-        return torch.stack(losses).sum()
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        obs = tensordict["observation"]
-        action, log_prob = self._policy_sample(tensordict)
-        # Q networks detached: Eq. 12's gradient reaches the actor through the action only.
-        q_pi = [self._q(i, obs, action, detach=True) for i in range(self.num_qvalue_nets)]
-        min_q_pi = torch.stack(q_pi).min(0).values
-        actor_q = min_q_pi if self.actor_q == "min" else q_pi[0]
-        loss_actor = (self.alpha * log_prob - actor_q).mean()  # Eq. 12
-        v_target = (min_q_pi - self.alpha * log_prob).detach()  # Eq. 5's regression target
-        loss_value = 0.5 * (self._v(obs, self.value_network_params) - v_target).pow(2).mean()
-        return TensorDict(
-            loss_actor=loss_actor,
-            loss_qvalue=self.qvalue_loss(tensordict),
-            loss_value=loss_value,
-            alpha=self.alpha.clone(),
-            entropy=-log_prob.detach().mean(),
-        )
-
-
-def make_sac_v(env, *, impl: str = "fused", **kwargs):
-    """``impl=fused`` (the fast default, ``sac_v_fused.py``) or ``impl=torchrl`` (``SACVLoss``)."""
-    if impl == "fused":
-        from sacrl.algos.sac_v_fused import FusedSACV
-
-        return FusedSACV(env, **kwargs)
-    if impl == "torchrl":
-        return SACV(env, **kwargs)
-    raise ValueError(f"algo.impl={impl!r} is invalid: use fused or torchrl")
-
-
-class SACV:
-    """SAC-V (2018): actor, twin Q, V with target V; one optimiser with a group each."""
-
-    def __init__(
-        self,
-        env,
-        *,
-        hidden_sizes: Sequence[int] = (256, 256),
-        lr: float = 3e-4,
-        actor_lr: float | None = None,
-        critic_lr: float | None = None,
-        value_lr: float | None = None,
-        gamma: float = 0.99,
-        tau: float = 0.005,
-        alpha: float = 1.0,
-        reward_scale: float = 1.0,
-        actor_q: str = "min",
-        device: str | torch.device = "cpu",
-    ):
-        self.device = torch.device(device)
-        self.policy = nets.tanh_gaussian_actor(env, hidden_sizes, self.device)
-        self.loss = SACVLoss(
-            self.policy,
-            [nets.qvalue(env, hidden_sizes, self.device) for _ in range(2)],
-            nets.state_value(env, hidden_sizes, self.device),
-            alpha=alpha,
-            reward_scale=reward_scale,
-            actor_q=actor_q,
-        )
-        self.loss.make_value_estimator(gamma=gamma)
-        self.target_update = SoftUpdate(self.loss, tau=tau)  # target V only (Eq. 8)
+        super().__init__(env, seeds, device, precision)
+        self.gamma, self.tau, self.actor_q = gamma, tau, actor_q
+        self.alpha = torch.full((self.seeds,), float(alpha), device=self.device)
+        self.reward_scale = float(reward_scale)
+        o, a, hidden = self.obs_dim, self.act_dim, list(hidden_sizes)
+        # a lone run saves the actor as Sequential(MLP, head)
+        self.actor = self.mlp([o, *hidden, 2 * a], prefix="0.", fp32_out=False)
+        self.q = self.mlp([o + a, *hidden, 1], twins=2, lone="stack")
+        self.v = self.mlp([o, *hidden, 1])
+        self.v_target = self.v.target()
+        self.state_parts = {
+            "actor": self.actor.flat,
+            "q": self.q.flat,
+            "v": self.v.flat,
+            "v_target": self.v_target.flat,
+        }
         groups = [
-            (self.loss.actor_network_params, actor_lr),
-            (self.loss.qvalue_network_params, critic_lr),
-            (self.loss.value_network_params, value_lr),
+            (self.actor.flat, actor_lr or lr),
+            (self.q.flat, critic_lr or lr),
+            (self.v.flat, value_lr or lr),
         ]
-        self.optimizer = torch.optim.Adam(
-            [{"params": list(p.values(True, True)), "lr": g or lr} for p, g in groups], lr=lr
-        )
+        self.optimizer = self.adam("optimizer", groups)
+        self.grads = [part.data.grad for part, _ in groups]
 
-    def update(self, batch: TensorDictBase) -> TensorDictBase:
+    def policy(self, k: int):
+        """Seed k's collector policy (as SAC's)."""
+        return squashed_gaussian_policy(Member(self.actor, k), self.low, self.high)
+
+    def losses(self, obs, act, reward, next_obs, terminated, noise) -> dict[str, torch.Tensor]:
+        """The K seeds' losses, each [K]; inputs lead with the seed axis."""
+        with torch.no_grad():  # Eq. 8: r_s r + gamma (1 - d) V_target(s')
+            v_next = self.v_target(next_obs).squeeze(-1)
+            y = self.reward_scale * reward + self.gamma * (1 - terminated) * v_next
+        q_data = self.q(torch.cat([obs, act], -1)).squeeze(-1)
+        loss_q = 0.5 * (q_data - y[:, None]).pow(2).mean(-1).sum(-1)  # Eq. 7, each Q on all
+        loc, scale = gaussian_head(self.actor(obs))
+        act_pi, logp = squash(loc, scale, noise[:, 0], self.low, self.high)
+        q_pi = self.q(torch.cat([obs, act_pi], -1), detach=True).squeeze(-1)
+        min_q_pi = q_pi.min(1)[0]
+        actor_q = min_q_pi if self.actor_q == "min" else q_pi[:, 0]
+        alpha = self.alpha[:, None]
+        v_target = (min_q_pi - alpha * logp).detach()  # Eq. 5's regression target
+        return {
+            "loss_actor": (alpha * logp - actor_q).mean(-1),  # Eq. 12
+            "loss_qvalue": loss_q,
+            "loss_value": 0.5 * (self.v(obs).squeeze(-1) - v_target).pow(2).mean(-1),
+            "alpha": self.alpha,
+            "entropy": -logp.detach().mean(-1),
+        }
+
+    def step(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
         """One gradient step on every network, then the Polyak step of the target V."""
-        out = self.loss(batch.to(self.device))  # the buffer stores on the CPU
-        total = out["loss_actor"] + out["loss_qvalue"] + out["loss_value"]
-        self.optimizer.zero_grad(set_to_none=True)
-        total.backward()
+        with self.precision:
+            out = self.losses(obs, act, reward, next_obs, terminated, noise)
+        torch._foreach_zero_(self.grads)  # in place: the parameters' grads are views
+        (out["loss_actor"] + out["loss_qvalue"] + out["loss_value"]).sum().backward()
         self.optimizer.step()
-        self.target_update.step()
-        return out.detach()
+        with torch.no_grad():
+            self.v_target.flat.data.lerp_(self.v.flat.data, self.tau)
+        return torch.stack([out[key].detach() for key in self.keys], -1)
 
-    def state_dict(self) -> dict:
-        return {"loss": self.loss.state_dict(), "optimizer": self.optimizer.state_dict()}
 
-    def load_state_dict(self, state: dict) -> None:
-        self.loss.load_state_dict(state["loss"])
-        self.optimizer.load_state_dict(state["optimizer"])
+def make_sac_v(env, *, impl: str = "fused", **kwargs) -> SACV:
+    """The ``_target_`` of run folders written before SAC-V was written once (``algo.impl``)."""
+    legacy_impl(impl, "sac_v")
+    return SACV(env, **{"precision": "fp32", **kwargs})
+
+
+make_sac_v.many_seeds = True

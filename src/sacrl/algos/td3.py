@@ -1,18 +1,19 @@
-"""TD3: Fujimoto et al. 2018 (arXiv 1802.09477), on TorchRL's ``TD3Loss``.
+"""TD3: Fujimoto et al. 2018 (arXiv 1802.09477), for K >= 1 seeds in one update.
 
 Clipped double Q (Sec. 4.2), target policy smoothing with noise N(0, 0.2) clipped at 0.5
-(Sec. 5.3) and delayed policy updates (Sec. 5.2): the critics step on every call to
-``update``; the actor and all target networks (actor and critics) every ``policy_delay``
-calls. ``TD3Loss`` has no delay argument, so the counter lives here (and in the state
-dict), never in the loop. Noise scales are fractions of the half action range, as in the
-authors' code (``policy_noise * max_action``). The critic loss is squared error
-(``l2``), summed over the two critics: 2 x the paper's mean-squared TD error per critic,
-to which Adam is invariant.
+(Sec. 5.3) and delayed policy updates (Sec. 5.2), in Algorithm 1's order: a critic step on
+every call; on the 1st, (d+1)-th, ... call an actor step on -Q_1(s, mu(s)) with the
+just-updated critics, then a Polyak step of the target actor and target critics. Noise
+scales are fractions of the half action range, as in the authors' code (``policy_noise *
+max_action``). The critic loss is squared error summed over the two critics: 2 x the
+paper's mean-squared TD error per critic, to which Adam is invariant. The actor is
+``max_val * tanh`` on the action bounds (report 002); max_val = 1 spans them.
 
-Defaults follow the paper: 400-300 ReLU layers, Adam lr 1e-3 for actor and critics, tau
-0.005, gamma 0.99, exploration noise N(0, 0.1). (The authors' current repository uses
-256-256 and 3e-4; report 002 used the paper's values.) The actor is ``max_val * tanh`` on
-the action bounds (report 002); max_val = 1 spans them.
+Seed k's actor and target actor are member k of stacks over K, its critics and their targets
+members 2k and 2k+1 of stacks over 2K; the seeds share the step counter (they run in
+lockstep). ``precision=bf16`` runs the forward passes under a bfloat16 autocast: hidden
+layers in bf16; Q values, actions, weights and Adam in fp32. TorchRL's ``TD3Loss`` runs
+through ``torchrl_loss.py`` (``algo=torchrl_td3``).
 """
 
 from __future__ import annotations
@@ -20,112 +21,130 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
-from tensordict import TensorDict, TensorDictBase
-from torchrl.objectives import SoftUpdate, TD3Loss
 
-from sacrl.algos import nets
-
-
-def _noise_scale(fraction: float, half_range: torch.Tensor) -> float | torch.Tensor:
-    """fraction x half range: a float when every dimension shares one range."""
-    scaled = fraction * half_range.double()
-    return scaled[0].item() if bool((scaled == scaled[0]).all()) else scaled.float()
+from sacrl.algos.base import SeedAlgo, legacy_impl
+from sacrl.algos.policies import tanh_exploration_policy
+from sacrl.algos.stack import Member, StackedMLP
 
 
-def make_td3(env, *, impl: str = "fused", **kwargs):
-    """``impl=fused`` (the fast default, ``td3_fused.py``) or ``impl=torchrl`` (``TD3Loss``)."""
-    if impl == "fused":
-        from sacrl.algos.td3_fused import FusedTD3
+class TD3(SeedAlgo):
+    """Twin critics, delayed actor and targets, clipped target smoothing, exploration noise;
+    hyperparameters from conf/algo/td3.yaml. ``update`` runs three named sub-steps."""
 
-        return FusedTD3(env, **kwargs)
-    if impl == "torchrl":
-        return TD3(env, **kwargs)
-    raise ValueError(f"algo.impl={impl!r} is invalid: use fused or torchrl")
+    keys = ("loss_actor", "loss_qvalue")  # loss_actor: the latest actor step's
+    noise_draws = 1  # the target policy smoothing noise (Eq. 14)
 
-
-class TD3:
-    """TD3 with the delayed actor and target updates counted inside the algorithm."""
-
-    def __init__(
-        self,
-        env,
-        *,
-        hidden_sizes: Sequence[int] = (400, 300),
-        lr: float = 1e-3,
-        actor_lr: float | None = None,
-        critic_lr: float | None = None,
-        gamma: float = 0.99,
-        tau: float = 0.005,
-        policy_noise: float = 0.2,
-        noise_clip: float = 0.5,
-        policy_delay: int = 2,
-        exploration_noise: float = 0.1,
-        max_val: float = 1.0,
-        precision: str = "fp32",
-        device: str | torch.device = "cpu",
-    ):
-        if precision != "fp32":
-            raise ValueError(f"algo.precision={precision!r} needs algo.impl=fused")
+    def __init__(self, env, *, hidden_sizes: Sequence[int], lr: float, actor_lr: float | None,
+                 critic_lr: float | None, gamma: float, tau: float, policy_noise: float,
+                 noise_clip: float, policy_delay: int, exploration_noise: float,
+                 max_val: float, precision: str, seeds: int = 1, device="cpu"):  # fmt: skip
         if int(policy_delay) < 1:
             raise ValueError(f"policy_delay must be >= 1, got {policy_delay}")
-        self.device = torch.device(device)
-        self.policy_delay = int(policy_delay)
-        self.actor = nets.bounded_deterministic_actor(env, hidden_sizes, self.device, max_val)
-        # What the collector runs: noise in RANDOM mode, the bare actor in DETERMINISTIC mode.
-        self.policy = nets.gaussian_exploration(self.actor, env, exploration_noise, self.device)
-        spec = env.action_spec.to(self.device)
-        half_range = (spec.space.high - spec.space.low).float() / 2
-        self.loss = TD3Loss(
-            actor_network=self.actor,
-            qvalue_network=[nets.qvalue(env, hidden_sizes, self.device) for _ in range(2)],
-            action_spec=spec,
-            num_qvalue_nets=2,
-            policy_noise=_noise_scale(policy_noise, half_range),
-            noise_clip=_noise_scale(noise_clip, half_range),
-            loss_function="l2",
-        )
-        self.loss.make_value_estimator(gamma=gamma)
-        self.target_update = SoftUpdate(self.loss, tau=tau)  # target actor and target critics
-        self.actor_optimizer = torch.optim.Adam(
-            self.loss.actor_network_params.values(True, True), lr=actor_lr or lr
-        )
-        self.critic_optimizer = torch.optim.Adam(
-            self.loss.qvalue_network_params.values(True, True), lr=critic_lr or lr
-        )
-        self.updates = 0  # calls to update(); the actor steps when updates % delay == 0
-        self.last_actor_loss = torch.zeros((), device=self.device)
-
-    def update(self, batch: TensorDictBase) -> TensorDictBase:
-        """A critic step; every ``policy_delay``-th call (the 1st, d+1-th, ...) also an actor
-        step and a Polyak step of every target. ``loss_actor`` repeats the latest actor loss
-        between actor steps, so every call reports the same keys."""
-        batch = batch.to(self.device)  # the buffer stores on the CPU
-        loss_qvalue, _ = self.loss.value_loss(batch)
-        self.critic_optimizer.zero_grad(set_to_none=True)
-        loss_qvalue.backward()
-        self.critic_optimizer.step()
-        if self.updates % self.policy_delay == 0:
-            loss_actor, _ = self.loss.actor_loss(batch)  # -Q_1(s, mu(s)): Algorithm 1's actor step
-            self.actor_optimizer.zero_grad(set_to_none=True)
-            loss_actor.backward()
-            self.actor_optimizer.step()
-            self.target_update.step()
-            self.last_actor_loss = loss_actor.detach()
-        self.updates += 1
-        return TensorDict(loss_actor=self.last_actor_loss, loss_qvalue=loss_qvalue.detach())
-
-    def state_dict(self) -> dict:
-        return {
-            "loss": self.loss.state_dict(),
-            "actor_optimizer": self.actor_optimizer.state_dict(),
-            "critic_optimizer": self.critic_optimizer.state_dict(),
-            "updates": self.updates,
-            "last_actor_loss": self.last_actor_loss.cpu(),
+        if not 0 < max_val <= 1:
+            raise ValueError(f"max_val must be in (0, 1], got {max_val}")
+        super().__init__(env, seeds, device, precision)
+        self.gamma, self.tau, self.policy_delay = gamma, tau, int(policy_delay)
+        self.exploration_noise, self.max_val = exploration_noise, max_val
+        o, a, hidden = self.obs_dim, self.act_dim, list(hidden_sizes)
+        self.actor = self.mlp([o, *hidden, a], fp32_out=False)
+        self.actor_target = self.actor.target()
+        self.q = self.mlp([o + a, *hidden, 1], twins=2, lone="stack")
+        self.q_target = self.q.target()
+        half_range = (self.high - self.low) / 2
+        self.act_mid, self.act_half = (self.high + self.low) / 2, max_val * half_range
+        self.policy_noise = policy_noise * half_range  # fractions of the half action range
+        self.noise_clip = noise_clip * half_range
+        self.state_parts = {
+            "actor": self.actor.flat,
+            "actor_target": self.actor_target.flat,
+            "q": self.q.flat,
+            "q_target": self.q_target.flat,
         }
+        self.actor_optimizer = self.adam("actor_optimizer", [(self.actor.flat, actor_lr or lr)])
+        self.critic_optimizer = self.adam("critic_optimizer", [(self.q.flat, critic_lr or lr)])
+        self.updates = 0  # steps taken; the actor steps when updates % policy_delay == 0
+        self.last_actor_loss = torch.zeros(self.seeds, device=self.device)
 
-    def load_state_dict(self, state: dict) -> None:
-        self.loss.load_state_dict(state["loss"])
-        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
-        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
-        self.updates = int(state["updates"])
-        self.last_actor_loss = state["last_actor_loss"].to(self.device)
+    def policy(self, k: int):
+        """Seed k's collector policy: its own actor with Gaussian exploration from the
+        global RNG (which the loop swaps to seed k's stream)."""
+        member = Member(self.actor, k)
+        return tanh_exploration_policy(
+            member, self.low, self.high, self.exploration_noise, self.max_val
+        )
+
+    def action_of(self, actor: StackedMLP, obs: torch.Tensor) -> torch.Tensor:
+        """mid + half tanh(actor(obs)): each seed's bounded action, obs [K, B, o]."""
+        return self.act_mid + self.act_half * torch.tanh(actor(obs).float())
+
+    def critic_loss(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
+        """Each seed's sum_i mean_b (Q_i(s, a) - y)^2, y = r + gamma (1 - d) min_i
+        Q'_i(s', a'), a' = clamp(mu'(s') + clamp(noise, -c, c)) (Eq. 14): [K]."""
+        noise = (noise * self.policy_noise).clamp(-self.noise_clip, self.noise_clip)
+        with torch.no_grad():
+            next_act = self.action_of(self.actor_target, next_obs) + noise
+            next_act = next_act.clamp(self.low, self.high)
+            q_next = self.q_target(torch.cat([next_obs, next_act], -1)).squeeze(-1).min(1)[0]
+            y = reward + self.gamma * (1 - terminated) * q_next
+        q = self.q(torch.cat([obs, act], -1)).squeeze(-1)
+        return (q - y[:, None]).pow(2).mean(-1).sum(-1)
+
+    def actor_loss(self, obs: torch.Tensor) -> torch.Tensor:
+        """Each seed's -mean Q_1(s, mu(s)), its critics held fixed: [K]."""
+        x = torch.cat([obs, self.action_of(self.actor, obs)], -1)
+        return -self.q(x, detach=True, twin=0).squeeze(-1).mean(-1)
+
+    def step(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
+        """Algorithm 1's step; ``loss_actor`` repeats the latest actor loss between actor
+        steps, so every step reports the same keys."""
+        loss_q = self.update_critic(obs, act, reward, next_obs, terminated, noise[:, 0])
+        if self.updates % self.policy_delay == 0:
+            self.last_actor_loss = self.update_actor(obs)
+            self.update_targets()
+        self.updates += 1
+        return torch.stack([self.last_actor_loss, loss_q], -1)
+
+    def update_critic(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
+        with self.precision:
+            loss = self.critic_loss(obs, act, reward, next_obs, terminated, noise)
+        self.q.flat.data.grad.zero_()
+        loss.sum().backward()
+        self.critic_optimizer.step()
+        return loss.detach()
+
+    def update_actor(self, obs: torch.Tensor) -> torch.Tensor:
+        with self.precision:
+            loss = self.actor_loss(obs)
+        self.actor.flat.data.grad.zero_()
+        loss.sum().backward()
+        self.actor_optimizer.step()
+        return loss.detach()
+
+    def update_targets(self) -> None:
+        with torch.no_grad():
+            self.actor_target.flat.data.lerp_(self.actor.flat.data, self.tau)
+            self.q_target.flat.data.lerp_(self.q.flat.data, self.tau)
+
+    def seed_state(self, k: int) -> dict:
+        last = self.last_actor_loss[k].detach().cpu().clone()
+        return {**super().seed_state(k), "updates": self.updates, "last_actor_loss": last}
+
+    def load_seed_state(self, k: int, state: dict) -> None:
+        """The step counter is the seeds' shared one: a seed's checkpoint sets it (all
+        seeds of a group stop at the same update), a fresh seed (update 0) leaves it."""
+        super().load_seed_state(k, state)
+        updates = int(state["updates"])
+        if self.seeds == 1 or not self.updates:
+            self.updates = updates
+        elif updates not in (0, self.updates):
+            raise ValueError(f"seed {k} is at update {updates}, its group at {self.updates}")
+        self.last_actor_loss[k] = state["last_actor_loss"].to(self.device)
+
+
+def make_td3(env, *, impl: str = "fused", **kwargs) -> TD3:
+    """The ``_target_`` of run folders written before TD3 was written once (``algo.impl``)."""
+    legacy_impl(impl, "td3")
+    return TD3(env, **kwargs)
+
+
+make_td3.many_seeds = True

@@ -24,7 +24,6 @@ from sacrl.loops.offpolicy.seeds import (
     NO_STREAM,
     SeedStream,
     group_seeds,
-    make_algo,
     seed_config,
     seed_factory,
 )
@@ -78,7 +77,7 @@ def build_lane(
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
     eval_env = make_env(env_cfg, seed=eval_seed, device="cpu", render_size=eval_render_size(cfg))
     # Shapes from the unbatched eval env: a ParallelEnv's specs lead with the worker dim.
-    algo = (algo_factory or make_algo(cfg))(eval_env, device=device)
+    algo = (algo_factory or seed_factory(cfg, 0, 1, {}))(eval_env, device=device)
     schedule = make_schedule(cfg)
     evaluator = Evaluator(
         eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys, run_dir / "ckpt", sink
@@ -147,9 +146,9 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
             with stream.active():  # prepare_run seeds the stream with the seed, as a lone run
                 folder, state, sink = prepare_run(one, folder)
                 sinks.append(sink)
-                factory = seed_factory(one, k, k_seeds, holder) if k_seeds > 1 else None
+                factory = seed_factory(one, k, k_seeds, holder)
                 lanes.append(start_lane(one, folder, sink, state, factory, stream))
-        yield OffPolicyLoop(lanes, holder.get("group"))
+        yield OffPolicyLoop(lanes, holder["group"])
     except BaseException as err:
         for folder in folders if k_seeds > 1 else []:
             run_status.write_failure(folder, err)

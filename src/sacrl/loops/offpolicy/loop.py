@@ -3,8 +3,8 @@
 collector -> replay buffer -> update -> hooks by frame count (log, evaluate, checkpoint) and
 env switches (``schedules.py``: due at a frame or episode count, with an evaluation right
 before and right after). Each seed is a ``Lane`` with its own envs, collector, buffer,
-evaluation, run folder and RNG stream; only the gradient step is shared: with K = 1 it is the
-algorithm's own update, with K > 1 one stacked update for all seeds (``loops/seeds.py``).
+evaluation, run folder and RNG stream; only the gradient step is shared: one update of the
+algorithm that trains all K seeds (``algos/base.py``; a lone run is K = 1).
 Everything a lane owns is in its ``state_dict``, so a run resumes exactly where it stopped.
 """
 
@@ -177,10 +177,10 @@ class Lane:
 
 class OffPolicyLoop:
     """K lanes in lockstep: each collects its batch and stores it, then all take their
-    updates (one stacked update with ``group``, else the lone algorithm's), then each runs
-    its own hooks (logs, evaluation, checkpoints)."""
+    updates (one update of ``group``, the algorithm of all K seeds), then each runs its own
+    hooks (logs, evaluation, checkpoints)."""
 
-    def __init__(self, lanes: list[Lane], group=None):
+    def __init__(self, lanes: list[Lane], group):
         self.lanes, self.group = lanes, group
         self.stop_requested = lambda: False
 
@@ -204,7 +204,7 @@ class OffPolicyLoop:
             for lane, source in zip(self.lanes, sources, strict=True):
                 with lane.stream.active():
                     lane.store(next(source))
-            self.learn_lone() if self.group is None else self.learn_group()
+            self.learn()
             wall = time.perf_counter() - start
             for lane, frames in zip(self.lanes, before, strict=True):
                 lane.counters.wall_s = wall
@@ -215,14 +215,9 @@ class OffPolicyLoop:
             if self.stop_requested():
                 return self.finish("interrupted")
 
-    def learn_lone(self) -> None:
-        lane = self.lanes[0]
-        n = lane.updates_due()
-        for batch in lane.sample(n):
-            lane.acc.add_update(lane.algo.update(batch))
-        lane.counters.updates += n
-
-    def learn_group(self) -> None:
+    def learn(self) -> None:
+        """The updates the frames have earned: each seed's batches and noise drawn in its
+        own RNG stream, then one update of all seeds per step."""
         due = {lane.updates_due() for lane in self.lanes}
         if len(due) != 1:
             raise RuntimeError(f"the seeds of a group fell out of step: updates due {due}")
@@ -234,11 +229,11 @@ class OffPolicyLoop:
             with lane.stream.active():
                 batches.append(lane.sample(n))
                 noise.append(self.group.draw_noise(n, lane.s.batch_size))
-        noise = torch.stack(noise, 1)  # [n, K, ...]: each update's noise of every seed
         for i in range(n):
-            out = self.group.update([b[i] for b in batches], noise[i])  # stays on its device
-            for lane, values in zip(self.lanes, out, strict=True):
-                lane.acc.add_update(dict(zip(self.group.keys, values, strict=True)))
+            step_noise = [None if z is None else z[i] for z in noise]
+            out = self.group.update([b[i] for b in batches], step_noise)  # on its device
+            for lane, values in zip(self.lanes, out.unbind(0), strict=True):
+                lane.acc.add_update(values)
         for lane in self.lanes:
             lane.counters.updates += n
 
@@ -248,7 +243,7 @@ class OffPolicyLoop:
         for lane in self.lanes:
             with lane.stream.active():
                 lane.save(ckpt.LAST)
-            if self.group is not None:
+            if len(self.lanes) > 1:
                 frames, total = lane.counters.frames, lane.s.total_frames
                 run_status.write(lane.run_dir, status, frames=frames, total_frames=total)
         return status

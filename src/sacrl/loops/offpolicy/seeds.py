@@ -2,9 +2,9 @@
 
 Each seed is a lane of the off-policy loop with its own envs, collector, replay buffer,
 evaluation, metrics file, checkpoints and RNG stream, in its own run folder ``seed<s>/``
-under this run's folder. Only the gradient step is shared: the K seeds' SAC or TD3 updates
-are one stacked update (``algos/sac_seeds.py``, ``algos/td3_seeds.py``), so small networks
-keep the hardware busy. A seed's folder is what a lone run with that seed
+under this run's folder. Only the gradient step is shared: the algorithm trains all K seeds
+in one stacked update (``algos/base.py``; a lone run is K = 1), so small networks keep the
+hardware busy. A seed's folder is what a lone run with that seed
 would write (its ``config.yaml`` says ``seed: s``, ``seeds_per_process: 1``): reports group
 it like any run, ``sacrl.evaluate`` reads it, and it resumes alone too.
 
@@ -28,7 +28,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from sacrl import checkpoint as ckpt
-from sacrl.algos.seed_stack import SeedStack, SeedView
+from sacrl.algos import SeedView
 
 MARKER = "seed_group.json"
 
@@ -96,30 +96,21 @@ def seed_config(cfg: DictConfig, seed: int, first: bool) -> DictConfig:
 
 
 def seed_factory(cfg: DictConfig, k: int, size: int, holder: dict):
-    """The algorithm for seed k: a lone algorithm (``FusedSAC``, ``FusedTD3``)
-    built from the seed's stream (so it starts where a lone run of that seed starts), loaded
-    into the group."""
+    """env, device -> seed k's view of the algorithm that trains all ``size`` seeds (made
+    once, in ``holder``). Seed k starts where a lone run of its seed starts: from an
+    algorithm of one seed built in seed k's stream, loaded into the group."""
 
     def make(env, device):
-        lone = make_algo(cfg)(env, device=device)
         if "group" not in holder:
-            with torch.random.fork_rng(devices=[]):  # the shape template draws from no stream
-                holder["group"] = stacked(make_algo(cfg)(env, device=device), size)
+            with torch.random.fork_rng(devices=_cuda_devices(device)):  # draws from no stream
+                holder["group"] = make_algo(cfg)(env, device=device, seeds=size)
         group = holder["group"]
-        group.load_seed_state(k, lone.state_dict())
-        return SeedView(group, k, env)
+        group.load_seed_state(k, make_algo(cfg)(env, device=device, seeds=1).seed_state(0))
+        return SeedView(group, k)
 
     return make
 
 
-def stacked(lone, k: int) -> SeedStack:
-    """The K-seed stacked counterpart of the lone algorithm ``lone`` (its template)."""
-    from sacrl.algos.sac_fused import FusedSAC
-    from sacrl.algos.sac_seeds import SeedStackedSAC
-    from sacrl.algos.td3_fused import FusedTD3
-    from sacrl.algos.td3_seeds import SeedStackedTD3
-
-    for lone_cls, stack_cls in ((FusedSAC, SeedStackedSAC), (FusedTD3, SeedStackedTD3)):
-        if isinstance(lone, lone_cls):
-            return stack_cls(lone, k)
-    raise TypeError(f"no stacked update for {type(lone).__name__} (seeds_per_process)")
+def _cuda_devices(device) -> list:
+    device = torch.device(device)
+    return [device] if device.type == "cuda" else []
