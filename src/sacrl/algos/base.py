@@ -157,9 +157,9 @@ def legacy_impl(impl: str, algo: str) -> None:
     ``torchrl_loss.py`` as ``algo=torchrl_<algo>``, whose state has another layout."""
     if impl == "torchrl":
         raise ValueError(
-            f"algo.impl=torchrl: this run folder was written by sacrl 0.1 (algo.impl, before "
-            f"the TorchRL adapter); convert it with: python -m sacrl.convert <run folder> "
-            f"(it becomes algo=torchrl_{algo})"
+            f"algo.impl=torchrl: this run folder was written by sacrl 0.1 (0.2 runs TorchRL "
+            f"losses through one adapter); convert it with: python -m sacrl.convert <run "
+            f"folder> (it becomes algo=torchrl_{algo})"
         )
     if impl != "fused":
         raise ValueError(f"algo.impl={impl!r} is invalid: sacrl 0.1 had fused and torchrl")
