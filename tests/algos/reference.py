@@ -7,6 +7,8 @@ import math
 import torch
 from tensordict import TensorDict
 
+from tests.helpers import assert_close_rounded, update_once
+
 
 def fixed_batch(env, n: int = 17) -> TensorDict:
     """Random transitions; some truncated but not terminated (those must still bootstrap)."""
@@ -40,6 +42,18 @@ def squashed_sample(actor_net, obs, eps):
     return torch.tanh(u), (gauss - log_det).sum(-1)
 
 
+def assert_sac_v_update_is_the_paper(algo, nets, batch, actor_q, **settings) -> None:
+    """One update of ``algo`` gives ``sac_v_paper_losses`` (``settings``: alpha,
+    reward_scale, gamma), its noise drawn from the same seed."""
+    with torch.no_grad():
+        want = sac_v_paper_losses(nets, batch, 123, actor_q, **settings)
+    torch.manual_seed(123)
+    got = update_once(algo, batch.clone())
+    for key, value in want.items():
+        assert_close_rounded(got[key], value, terms=17, msg=key)
+    assert abs(got["alpha"].item() - settings["alpha"]) < 1e-6
+
+
 def sac_v_paper_losses(nets, batch, seed, actor_q, *, alpha, reward_scale, gamma) -> dict:
     """SAC-V's (2018) losses written from the paper. ``nets`` gives ``actor`` (the MLP under
     the Gaussian head), ``q(i, obs, act)``, ``v(obs)`` and ``v_target(obs)``, each [B]."""
@@ -61,3 +75,16 @@ def sac_v_paper_losses(nets, batch, seed, actor_q, *, alpha, reward_scale, gamma
     q_actor = min_q_pi if actor_q == "min" else q_pi[0]
     j_pi = (alpha * logp - q_actor).mean()
     return {"loss_value": j_v, "loss_qvalue": j_q, "loss_actor": j_pi, "entropy": -logp.mean()}
+
+
+def agree_step_by_step(native, ref, env, steps: int, keys, batch_size: int = 17) -> None:
+    """Same weights (the caller's) and the same noise each step (the global RNG seeded with
+    the step): the native and the TorchRL update give the same ``keys`` for ``steps`` steps."""
+    for step in range(steps):
+        batch = fixed_batch(env, batch_size)
+        torch.manual_seed(step)
+        a = update_once(native, batch.clone())
+        torch.manual_seed(step)
+        b = update_once(ref, batch.clone())
+        for key in keys:
+            assert_close_rounded(a[key], b[key], steps=step + 1, terms=batch_size, msg=key)

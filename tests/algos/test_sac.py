@@ -11,7 +11,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from sacrl.algos.sac import SAC
 from sacrl.algos.stack import Member
 from sacrl.envs import make_env
-from tests.algos.reference import fixed_batch, squashed_sample
+from tests.algos.reference import agree_step_by_step, fixed_batch, squashed_sample
 from tests.conftest import make_cfg
 from tests.helpers import assert_close_rounded, build_algo, update_once
 
@@ -148,14 +148,7 @@ def test_implementations_agree_step_by_step(env):
     """Same initial weights and noise: native and TorchRL give the same losses for 5 steps."""
     native, ref = make(env, "sac"), make(env, "torchrl_sac")
     copy_into_torchrl(native, ref)
-    for step in range(5):
-        batch = fixed_batch(env)
-        torch.manual_seed(step)
-        a = update_once(native, batch.clone())
-        torch.manual_seed(step)
-        b = update_once(ref, batch.clone())
-        for key in ("loss_qvalue", "loss_actor", "loss_alpha", "alpha"):
-            assert_close_rounded(a[key], b[key], steps=step + 1, terms=17)
+    agree_step_by_step(native, ref, env, 5, ("loss_qvalue", "loss_actor", "loss_alpha", "alpha"))
 
 
 def test_acting_policy_samples_the_squashed_gaussian(env):

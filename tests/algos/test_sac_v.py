@@ -9,9 +9,13 @@ import torch
 from sacrl.algos.base import unpack
 from sacrl.algos.stack import Member
 from sacrl.envs import make_env
-from tests.algos.reference import fixed_batch, sac_v_paper_losses
+from tests.algos.reference import (
+    agree_step_by_step,
+    assert_sac_v_update_is_the_paper,
+    fixed_batch,
+)
 from tests.conftest import make_cfg
-from tests.helpers import assert_close_rounded, build_algo, update_once
+from tests.helpers import build_algo, update_once
 
 GAMMA, TAU, ALPHA, REWARD_SCALE = 0.9, 0.05, 0.3, 2.5
 KW = dict(hidden_sizes=(32, 32), gamma=GAMMA, tau=TAU)
@@ -28,30 +32,46 @@ def make_algo(env, **kwargs):
     return build_algo("sac_v", env, **KW, **{**kw, **kwargs})
 
 
-def expected_losses(algo, batch, seed, actor_q):
-    nets = {
+def native_nets(algo) -> dict:
+    return {
         "actor": Member(algo.actor, 0),
         "q": lambda i, obs, act: Member(algo.q, i)(torch.cat([obs, act], -1)).squeeze(-1),
         "v": lambda obs: Member(algo.v, 0)(obs).squeeze(-1),
         "v_target": lambda obs: Member(algo.v_target, 0)(obs).squeeze(-1),
     }
-    return sac_v_paper_losses(
-        nets, batch, seed, actor_q, alpha=ALPHA, reward_scale=REWARD_SCALE, gamma=GAMMA
-    )
+
+
+def torchrl_nets(algo) -> dict:
+    loss = algo.loss
+    actor_net = algo.policy(0).module[0].module[0]  # the MLP under the Gaussian head
+
+    def q(i, obs, act):
+        with loss.qvalue_network_params[i].to_module(loss.qvalue_network):
+            return loss.qvalue_network.module.net(torch.cat([obs, act], -1)).squeeze(-1)
+
+    def v(params, obs):
+        with params.to_module(loss.value_network):
+            return loss.value_network.module(obs).squeeze(-1)
+
+    nets = {
+        "actor": actor_net,
+        "q": q,
+        "v": lambda obs: v(loss.value_network_params, obs),
+        "v_target": lambda obs: v(loss.target_value_network_params, obs),
+    }
+    return nets
 
 
 @pytest.mark.parametrize("n", [17, 1])
 @pytest.mark.parametrize("actor_q", ["min", "q1"])
-def test_losses_match_paper_equations(env, n, actor_q):
-    algo = make_algo(env, actor_q=actor_q)
-    batch = fixed_batch(env, n)
-    with torch.no_grad():
-        want = expected_losses(algo, batch, seed=123, actor_q=actor_q)
-    torch.manual_seed(123)
-    got = update_once(algo, batch.clone())
-    for key, value in want.items():
-        assert_close_rounded(got[key], value, terms=17, msg=key)
-    assert got["alpha"].item() == pytest.approx(ALPHA)
+@pytest.mark.parametrize("name", ["sac_v", "torchrl_sac_v"])
+def test_losses_match_paper_equations(env, n, actor_q, name):
+    if name == "sac_v":
+        algo, nets = make_algo(env, actor_q=actor_q), native_nets
+    else:
+        algo, nets = make_torchrl(env, actor_q=actor_q), torchrl_nets
+    settings = dict(alpha=ALPHA, reward_scale=REWARD_SCALE, gamma=GAMMA)
+    assert_sac_v_update_is_the_paper(algo, nets(algo), fixed_batch(env, n), actor_q, **settings)
 
 
 def test_each_loss_reaches_only_its_own_network(env):
@@ -82,6 +102,12 @@ def test_rejects_unknown_actor_q(env):
         make_algo(env, actor_q="mean")
 
 
+def make_torchrl(env, actor_q: str = "min"):
+    torch.manual_seed(0)
+    over = [f"loss.alpha={ALPHA}", f"loss.reward_scale={REWARD_SCALE}", f"loss.actor_q={actor_q}"]
+    return build_algo("torchrl_sac_v", env, *over, **KW)
+
+
 def copy_into_torchrl(native, ref) -> None:
     """Give the TorchRL-side SAC-V the native one's weights (actor, twin Q, V, target V)."""
     lone = native.seed_state(0)
@@ -100,15 +126,6 @@ def copy_into_torchrl(native, ref) -> None:
 
 
 def test_agrees_with_the_torchrl_loss_step_by_step(env):
-    native = make_algo(env)
-    over = [f"loss.alpha={ALPHA}", f"loss.reward_scale={REWARD_SCALE}"]
-    ref = build_algo("torchrl_sac_v", env, *over, **KW)
+    native, ref = make_algo(env), make_torchrl(env)
     copy_into_torchrl(native, ref)
-    for step in range(4):
-        batch = fixed_batch(env, 17)
-        torch.manual_seed(step)
-        a = update_once(native, batch.clone())
-        torch.manual_seed(step)
-        b = update_once(ref, batch.clone())
-        for key in ("loss_actor", "loss_qvalue", "loss_value", "entropy"):
-            assert_close_rounded(a[key], b[key], steps=step + 1, terms=17, msg=key)
+    agree_step_by_step(native, ref, env, 4, ("loss_actor", "loss_qvalue", "loss_value", "entropy"))

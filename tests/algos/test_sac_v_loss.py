@@ -1,16 +1,16 @@
-"""SAC-V's TorchRL LossModule (sac_v_loss.py, algo=torchrl_sac_v through the adapter): its
-three losses against the 2018 paper's equations, computed here independently."""
+"""SAC-V's TorchRL LossModule (sac_v_loss.py, algo=torchrl_sac_v through the adapter): each
+loss reaches only its own network, only V has a target; its losses against the paper's
+equations are tested beside the native SAC-V's (test_sac_v.py)."""
 
 from __future__ import annotations
 
 import pytest
 import torch
-from tensordict import TensorDict
 
 from sacrl.envs import make_env
-from tests.algos.reference import fixed_batch, sac_v_paper_losses
+from tests.algos.reference import fixed_batch
 from tests.conftest import make_cfg
-from tests.helpers import assert_close_rounded, build_algo, update_once
+from tests.helpers import build_algo, update_once
 
 GAMMA, TAU, ALPHA, REWARD_SCALE = 0.9, 0.05, 0.3, 2.5
 
@@ -24,43 +24,6 @@ def make_algo(env, actor_q: str = "min"):
     torch.manual_seed(0)
     over = [f"loss.alpha={ALPHA}", f"loss.reward_scale={REWARD_SCALE}", f"loss.actor_q={actor_q}"]
     return build_algo("torchrl_sac_v", env, *over, hidden_sizes=(32, 32), gamma=GAMMA, tau=TAU)
-
-
-def expected_losses(algo, batch: TensorDict, seed: int, actor_q: str) -> dict:
-    loss = algo.loss
-    actor_net = algo.policy(0).module[0].module[0]  # the MLP under the Gaussian head
-
-    def q(i, obs, act):
-        with loss.qvalue_network_params[i].to_module(loss.qvalue_network):
-            return loss.qvalue_network.module.net(torch.cat([obs, act], -1)).squeeze(-1)
-
-    def v(params, obs):
-        with params.to_module(loss.value_network):
-            return loss.value_network.module(obs).squeeze(-1)
-
-    nets = {
-        "actor": actor_net,
-        "q": q,
-        "v": lambda obs: v(loss.value_network_params, obs),
-        "v_target": lambda obs: v(loss.target_value_network_params, obs),
-    }
-    return sac_v_paper_losses(
-        nets, batch, seed, actor_q, alpha=ALPHA, reward_scale=REWARD_SCALE, gamma=GAMMA
-    )
-
-
-@pytest.mark.parametrize("n", [17, 1])
-@pytest.mark.parametrize("actor_q", ["min", "q1"])
-def test_losses_match_paper_equations(env, n, actor_q):
-    algo = make_algo(env, actor_q=actor_q)
-    batch = fixed_batch(env, n)
-    with torch.no_grad():
-        want = expected_losses(algo, batch, seed=123, actor_q=actor_q)
-    torch.manual_seed(123)
-    got = update_once(algo, batch.clone())
-    for key, value in want.items():
-        assert_close_rounded(got[key], value, terms=17, msg=key)
-    assert got["alpha"].item() == pytest.approx(ALPHA)
 
 
 def _grads(params) -> list[torch.Tensor | None]:

@@ -11,7 +11,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from sacrl.algos.stack import Member
 from sacrl.algos.td3 import TD3
 from sacrl.envs import make_env
-from tests.algos.reference import fixed_batch
+from tests.algos.reference import agree_step_by_step, fixed_batch
 from tests.conftest import make_cfg
 from tests.helpers import assert_close_rounded, build_algo, update_once
 
@@ -175,14 +175,7 @@ def test_native_agrees_with_torchrl_step_by_step(env, policy_noise):
     native = make(env, "td3", policy_noise=policy_noise)
     ref = make(env, "torchrl_td3", policy_noise=policy_noise)
     copy_into_torchrl(native, ref)
-    for step in range(5):
-        batch = fixed_batch(env, 17)
-        torch.manual_seed(step)
-        a = update_once(native, batch.clone())
-        torch.manual_seed(step)
-        b = update_once(ref, batch.clone())
-        for key in ("loss_qvalue", "loss_actor"):
-            assert_close_rounded(a[key], b[key], steps=step + 1, terms=17)
+    agree_step_by_step(native, ref, env, 5, ("loss_qvalue", "loss_actor"))
     ref_q0 = ref.loss.qvalue_network_params[0]["module", "net", "0", "weight"]
     assert_close_rounded(native.q.layers[0][0][0], ref_q0.data, steps=5, terms=17)
     target_q0 = ref.loss.target_qvalue_network_params[0]["module", "net", "0", "weight"]

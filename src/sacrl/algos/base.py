@@ -78,6 +78,19 @@ class SeedAlgo:
     def policy(self, k: int):
         raise NotImplementedError
 
+    def joint_step(self, tensors, terms, target: StackedMLP, online: StackedMLP) -> torch.Tensor:
+        """``self.losses(*tensors)``, then one backward of ``terms`` and one fused Adam step
+        (``self.optimizer``) for every network of every seed, and the Polyak step of
+        ``target`` towards ``online`` (one ``lerp_``): each seed's ``keys``, [K, n]."""
+        with self.precision:
+            out = self.losses(*tensors)
+        torch._foreach_zero_(self.grads)  # in place: the parameters' grads are views
+        sum(out[term] for term in terms).sum().backward()
+        self.optimizer.step()
+        with torch.no_grad():
+            target.flat.data.lerp_(online.flat.data, self.tau)
+        return torch.stack([out[key].detach() for key in self.keys], -1)
+
     def seed_state(self, k: int) -> dict:
         state = {key: part.seed_state(k) for key, part in self.state_parts.items()}
         for key, (opt, flats) in self.optimizers.items():
@@ -151,10 +164,22 @@ def _stack(parts: Sequence[torch.Tensor]) -> torch.Tensor:
     return parts[0].unsqueeze(0) if len(parts) == 1 else torch.stack(list(parts))
 
 
+def legacy_factory(cls: type, algo: str, **defaults):
+    """``make_<algo>``, the ``_target_`` of run folders written by sacrl 0.1, whose SAC, TD3
+    and SAC-V had a fused and a TorchRL implementation (``algo.impl``): fused is ``cls``;
+    TorchRL's runs through ``torchrl_loss.py`` now (``algo=torchrl_<algo>``), with another
+    layout of its state, which ``python -m sacrl.convert`` writes."""
+
+    def make(env, *, impl: str = "fused", **kwargs):
+        legacy_impl(impl, algo)
+        return cls(env, **{**defaults, **kwargs})
+
+    make.many_seeds = True
+    return make
+
+
 def legacy_impl(impl: str, algo: str) -> None:
-    """``algo.impl`` of a run folder written by sacrl 0.1 (its SAC, TD3 and SAC-V each had a
-    fused and a TorchRL implementation): fused is the native class; TorchRL's now runs through
-    ``torchrl_loss.py`` as ``algo=torchrl_<algo>``, whose state has another layout."""
+    """Stop on sacrl 0.1's TorchRL implementation with the line that says how to convert."""
     if impl == "torchrl":
         raise ValueError(
             f"algo.impl=torchrl: this run folder was written by sacrl 0.1 (0.2 runs TorchRL "

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 import torch
 
-from sacrl.algos.base import SeedAlgo, legacy_impl
+from sacrl.algos.base import SeedAlgo, legacy_factory
 from sacrl.algos.policies import gaussian_head, squash, squashed_gaussian_policy
 from sacrl.algos.stack import Flat, Member
 
@@ -88,21 +88,10 @@ class SAC(SeedAlgo):
             "entropy": -logp.detach().mean(-1),
         }
 
-    def step(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
-        with self.precision:
-            out = self.losses(obs, act, reward, next_obs, terminated, noise)
-        torch._foreach_zero_(self.grads)  # in place: the parameters' grads are views
-        (out["loss_qvalue"] + out["loss_actor"] + out["loss_alpha"]).sum().backward()
-        self.optimizer.step()
-        with torch.no_grad():
-            self.q_target.flat.data.lerp_(self.q.flat.data, self.tau)
-        return torch.stack([out[key].detach() for key in self.keys], -1)
+    def step(self, *tensors) -> torch.Tensor:
+        """One gradient step on every network, then the Polyak step of the target Qs."""
+        terms = ("loss_qvalue", "loss_actor", "loss_alpha")
+        return self.joint_step(tensors, terms, self.q_target, self.q)
 
 
-def make_sac(env, *, impl: str = "fused", **kwargs) -> SAC:
-    """The ``_target_`` of run folders written before SAC was written once (``algo.impl``)."""
-    legacy_impl(impl, "sac")
-    return SAC(env, **kwargs)
-
-
-make_sac.many_seeds = True
+make_sac = legacy_factory(SAC, "sac")  # the _target_ of run folders of sacrl 0.1

@@ -30,7 +30,7 @@ from collections.abc import Sequence
 
 import torch
 
-from sacrl.algos.base import SeedAlgo, legacy_impl
+from sacrl.algos.base import SeedAlgo, legacy_factory
 from sacrl.algos.policies import gaussian_head, squash, squashed_gaussian_policy
 from sacrl.algos.stack import Member
 
@@ -99,22 +99,11 @@ class SACV(SeedAlgo):
             "entropy": -logp.detach().mean(-1),
         }
 
-    def step(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
+    def step(self, *tensors) -> torch.Tensor:
         """One gradient step on every network, then the Polyak step of the target V."""
-        with self.precision:
-            out = self.losses(obs, act, reward, next_obs, terminated, noise)
-        torch._foreach_zero_(self.grads)  # in place: the parameters' grads are views
-        (out["loss_actor"] + out["loss_qvalue"] + out["loss_value"]).sum().backward()
-        self.optimizer.step()
-        with torch.no_grad():
-            self.v_target.flat.data.lerp_(self.v.flat.data, self.tau)
-        return torch.stack([out[key].detach() for key in self.keys], -1)
+        terms = ("loss_actor", "loss_qvalue", "loss_value")
+        return self.joint_step(tensors, terms, self.v_target, self.v)
 
 
-def make_sac_v(env, *, impl: str = "fused", **kwargs) -> SACV:
-    """The ``_target_`` of run folders written before SAC-V was written once (``algo.impl``)."""
-    legacy_impl(impl, "sac_v")
-    return SACV(env, **{"precision": "fp32", **kwargs})
-
-
-make_sac_v.many_seeds = True
+# The _target_ of run folders of sacrl 0.1, whose SAC-V had no precision setting.
+make_sac_v = legacy_factory(SACV, "sac_v", precision="fp32")

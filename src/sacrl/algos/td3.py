@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import torch
 
-from sacrl.algos.base import SeedAlgo, legacy_impl
+from sacrl.algos.base import SeedAlgo, legacy_factory
 from sacrl.algos.policies import tanh_exploration_policy
 from sacrl.algos.stack import Member, StackedMLP
 
@@ -141,10 +141,4 @@ class TD3(SeedAlgo):
         self.last_actor_loss[k] = state["last_actor_loss"].to(self.device)
 
 
-def make_td3(env, *, impl: str = "fused", **kwargs) -> TD3:
-    """The ``_target_`` of run folders written before TD3 was written once (``algo.impl``)."""
-    legacy_impl(impl, "td3")
-    return TD3(env, **kwargs)
-
-
-make_td3.many_seeds = True
+make_td3 = legacy_factory(TD3, "td3")  # the _target_ of run folders of sacrl 0.1
