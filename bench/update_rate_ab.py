@@ -1,0 +1,106 @@
+"""Update rates of two checkouts of sacrl measured alternately in one window: for each
+repeat, every (env, algo) row runs the old checkout then the new one, each measurement a
+fresh process of that checkout's own ``bench/update_rate.py --one`` (its sacrl on the path).
+The table quotes medians and new / old per row.
+
+    python bench/update_rate_ab.py --old /tmp/wt_base --new . --repeats 5 \\
+        --name update_rate_one_impl
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def commit(tree: Path) -> str:
+    out = subprocess.run(["git", "-C", str(tree), "log", "-1", "--format=%h %s"],
+                         capture_output=True, text=True, check=True)  # fmt: skip
+    return out.stdout.strip()[:100]
+
+
+def measure(tree: Path, algo: str, env: str, args) -> float:
+    cmd = [sys.executable, str(tree / "bench" / "update_rate.py"), "--one"]
+    cmd += ["--algos", algo, "--envs", env, "--threads", str(args.threads)]
+    cmd += ["--batch", str(args.batch), "--updates", str(args.updates)]
+    environ = {**os.environ, "PYTHONPATH": str(tree / "src"), "OMP_NUM_THREADS": str(args.threads)}
+    out = subprocess.run(cmd, capture_output=True, text=True, env=environ, cwd=tree)
+    if out.returncode:
+        raise SystemExit(out.stderr[-3000:])
+    return json.loads(out.stdout.strip().splitlines()[-1])["updates_per_s"]
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--old", type=Path, required=True)
+    p.add_argument("--new", type=Path, default=Path("."))
+    p.add_argument("--envs", nargs="+", default=["reacher", "ant"])
+    p.add_argument("--algos", nargs="+", default=["sac", "sac_v", "td3"])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--batch", type=int, default=256)
+    p.add_argument("--updates", type=int, default=500)
+    p.add_argument("--name", default="update_rate_ab")
+    args = p.parse_args()
+    trees = {"old": args.old.resolve(), "new": args.new.resolve()}
+    rows = [(env, algo) for env in args.envs for algo in args.algos]
+    rates = {(env, algo, side): [] for env, algo in rows for side in trees}
+    start = time.time()
+    for repeat in range(args.repeats):
+        for env, algo in rows:
+            for side, tree in trees.items():
+                rates[env, algo, side].append(measure(tree, algo, env, args))
+            old, new = rates[env, algo, "old"][-1], rates[env, algo, "new"][-1]
+            print(f"{repeat} {env} {algo}: old {old:.1f} new {new:.1f}", flush=True)
+    window = time.time() - start
+    write(args, trees, rows, rates, window)
+
+
+def write(args, trees, rows, rates, window: float) -> None:
+    command = "python bench/update_rate_ab.py " + " ".join(sys.argv[1:])
+    table = []
+    for env, algo in rows:
+        old = statistics.median(rates[env, algo, "old"])
+        new = statistics.median(rates[env, algo, "new"])
+        table.append({"env": env, "algo": algo, "old": rates[env, algo, "old"],
+                      "new": rates[env, algo, "new"], "median_old": old,
+                      "median_new": new, "ratio": new / old})  # fmt: skip
+    commits = {side: commit(tree) for side, tree in trees.items()}
+    meta = {"command": command, "commits": commits, "window_s": round(window),
+            "threads": args.threads, "batch": args.batch, "updates": args.updates,
+            "repeats": args.repeats, "date": time.strftime("%Y-%m-%d %H:%M")}  # fmt: skip
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / f"{args.name}.json").write_text(json.dumps({"meta": meta, "rows": table}, indent=2))
+    lines = [
+        f"# {args.name}",
+        "",
+        f"`{command}`",
+        "",
+        f"- old: `{commits['old']}`",
+        f"- new: `{commits['new']}`",
+        "",
+        f"Updates per second at K = 1 (one seed), batch {args.batch}, each algo's default "
+        f"networks, torch threads {args.threads}, {args.updates} timed updates after 21 "
+        f"untimed, a fresh process per measurement; old and new alternate row by row in one "
+        f"window of {window / 60:.1f} min, {args.repeats} repeats; medians.",
+        "",
+        "| env | algo | old updates/s | new updates/s | new / old |",
+        "|---|---|---|---|---|",
+    ]
+    for r in table:
+        lines.append(f"| {r['env']} | {r['algo']} | {r['median_old']:.1f} | "
+                     f"{r['median_new']:.1f} | {r['ratio']:.3f} |")  # fmt: skip
+    (RESULTS / f"{args.name}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
