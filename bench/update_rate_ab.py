@@ -3,6 +3,10 @@ repeat, every (env, algo) row runs the old checkout then the new one, each measu
 fresh process of that checkout's own ``bench/update_rate.py --one`` (its sacrl on the path).
 The table quotes medians and new / old per row.
 
+``--clock cpu`` times the updates by the process's CPU time instead, at one torch thread
+(every kernel on the main thread): a measure that other work on the machine disturbs far
+less than wall time (cache and clock effects remain), for when the machine cannot be quiet.
+
     python bench/update_rate_ab.py --old /tmp/wt_base --new . --repeats 5 \\
         --name update_rate_one_impl
 """
@@ -27,11 +31,45 @@ def commit(tree: Path) -> str:
     return out.stdout.strip()[:100]
 
 
+# One measurement by CPU time, in the checkout's own sacrl and bench/update_rate.py (whose
+# update call is the checkout's: update(agent, batch) now, agent.update(batch) before).
+CPU_ONE = """
+import json, sys, time, torch
+import update_rate as ur
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+from sacrl.app import config_dir
+from sacrl.envs import make_env
+algo, env_name, batch, n = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+torch.set_num_threads(1)
+torch.manual_seed(0)
+with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+    cfg = compose("config", overrides=[f"algo={algo}", f"env={env_name}"])
+env = make_env(cfg.env, seed=0)
+agent = instantiate(cfg.algo, _convert_="all")(env, device="cpu")
+data = ur.random_batch(env, batch)
+step = (lambda: ur.update(agent, data)) if hasattr(ur, "update") else (lambda: agent.update(data))
+for _ in range(21):
+    step()
+start = time.process_time()
+for _ in range(n):
+    step()
+print(json.dumps({"updates_per_s": n / (time.process_time() - start)}))
+"""
+
+
 def measure(tree: Path, algo: str, env: str, args) -> float:
+    if args.clock == "cpu":
+        cmd = [sys.executable, "-c", CPU_ONE, algo, env, str(args.batch), str(args.updates)]
+        return _run(tree, cmd, {"PYTHONPATH": f"{tree / 'src'}:{tree / 'bench'}"}, "1")
     cmd = [sys.executable, str(tree / "bench" / "update_rate.py"), "--one"]
     cmd += ["--algos", algo, "--envs", env, "--threads", str(args.threads)]
     cmd += ["--batch", str(args.batch), "--updates", str(args.updates)]
-    environ = {**os.environ, "PYTHONPATH": str(tree / "src"), "OMP_NUM_THREADS": str(args.threads)}
+    return _run(tree, cmd, {"PYTHONPATH": str(tree / "src")}, str(args.threads))
+
+
+def _run(tree: Path, cmd: list[str], extra: dict, threads: str) -> float:
+    environ = {**os.environ, **extra, "OMP_NUM_THREADS": threads}
     out = subprocess.run(cmd, capture_output=True, text=True, env=environ, cwd=tree)
     if out.returncode:
         raise SystemExit(out.stderr[-3000:])
@@ -48,6 +86,7 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--updates", type=int, default=500)
+    p.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     p.add_argument("--name", default="update_rate_ab")
     args = p.parse_args()
     trees = {"old": args.old.resolve(), "new": args.new.resolve()}
@@ -74,7 +113,9 @@ def write(args, trees, rows, rates, window: float) -> None:
                       "new": rates[env, algo, "new"], "median_old": old,
                       "median_new": new, "ratio": new / old})  # fmt: skip
     commits = {side: commit(tree) for side, tree in trees.items()}
-    meta = {"command": command, "commits": commits, "window_s": round(window),
+    clock = (f"wall time, torch threads {args.threads}" if args.clock == "wall"
+             else "process CPU time, torch threads 1")  # fmt: skip
+    meta = {"command": command, "commits": commits, "window_s": round(window), "clock": args.clock,
             "threads": args.threads, "batch": args.batch, "updates": args.updates,
             "repeats": args.repeats, "date": time.strftime("%Y-%m-%d %H:%M")}  # fmt: skip
     RESULTS.mkdir(exist_ok=True)
@@ -88,7 +129,7 @@ def write(args, trees, rows, rates, window: float) -> None:
         f"- new: `{commits['new']}`",
         "",
         f"Updates per second at K = 1 (one seed), batch {args.batch}, each algo's default "
-        f"networks, torch threads {args.threads}, {args.updates} timed updates after 21 "
+        f"networks, {clock}, {args.updates} timed updates after 21 "
         f"untimed, a fresh process per measurement; old and new alternate row by row in one "
         f"window of {window / 60:.1f} min, {args.repeats} repeats; medians.",
         "",
