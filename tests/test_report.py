@@ -18,6 +18,7 @@ from sacrl.reporting.runs import (
     TRAIN_RETURN,
     DuplicateSeedError,
     Group,
+    Run,
     find_runs,
     group_runs,
 )
@@ -280,3 +281,12 @@ def test_a_long_training_curve_goes_on_an_even_grid(tmp_path):
     grid, mean, _, _ = plots.group_band(group, TRAIN_RETURN, "frames")
     assert grid.size == plots.MAX_POINTS and grid[0] == 11 and grid[-1] == 3010
     assert not np.isnan(mean).any()
+
+
+def test_a_runs_algo_is_named_by_its_target_and_an_adapters_by_its_loss(tmp_path):
+    native = {"_target_": "sacrl.algos.sac.SAC"}
+    adapter = {"_target_": "sacrl.algos.torchrl_loss.TorchRLLoss",
+               "loss": {"_target_": "torchrl.objectives.REDQLoss"}}  # fmt: skip
+    old = {"_target_": "sacrl.algos.td3.make_td3"}
+    names = [Run(tmp_path, {"algo": a}, None, {}, None).algo for a in (native, adapter, old)]
+    assert names == ["sac", "torchrl_loss:REDQLoss", "td3"]

@@ -60,10 +60,13 @@ class Run:
     def algo(self) -> str:
         if self.choices.get("algo"):
             return str(self.choices["algo"])
-        # sacrl.algos.<module>.<factory>: the module is the algo's name (sac, sac_v, td3, es)
-        parts = str((self.config.get("algo") or {}).get("_target_", "?")).split(".")
+        # sacrl.algos.<module>.<class>: the module is the algo's name (sac, sac_v, td3, es);
+        # the TorchRL adapter's runs are named by their loss too (torchrl_loss:REDQLoss)
+        algo = self.config.get("algo") or {}
+        parts = str(algo.get("_target_", "?")).split(".")
         if len(parts) > 3 and parts[:2] == ["sacrl", "algos"]:
-            return parts[2]
+            loss = str((algo.get("loss") or {}).get("_target_", "")).rsplit(".", 1)[-1]
+            return f"{parts[2]}:{loss}" if loss else parts[2]
         return parts[-1].removeprefix("make_")
 
     @property
