@@ -4,8 +4,9 @@ fresh process of that checkout's own ``bench/update_rate.py --one`` (its sacrl o
 The table quotes medians and new / old per row.
 
 ``--clock cpu`` times the updates by the process's CPU time instead, at one torch thread
-(every kernel on the main thread): a measure that other work on the machine disturbs far
-less than wall time (cache and clock effects remain), for when the machine cannot be quiet.
+(every kernel on the main thread), the fastest of five chunks: a measure that other work on
+the machine disturbs far less than wall time (cache and clock effects remain), for when the
+machine cannot be quiet.
 
     python bench/update_rate_ab.py --old /tmp/wt_base --new . --repeats 5 \\
         --name update_rate_one_impl
@@ -51,10 +52,13 @@ data = ur.random_batch(env, batch)
 step = (lambda: ur.update(agent, data)) if hasattr(ur, "update") else (lambda: agent.update(data))
 for _ in range(21):
     step()
-start = time.process_time()
-for _ in range(n):
-    step()
-print(json.dumps({"updates_per_s": n / (time.process_time() - start)}))
+chunks = []
+for _ in range(5):  # the fastest fifth: the least disturbed by the machine's other work
+    start = time.process_time()
+    for _ in range(n // 5):
+        step()
+    chunks.append(time.process_time() - start)
+print(json.dumps({"updates_per_s": (n // 5) / min(chunks)}))
 """
 
 
@@ -114,7 +118,7 @@ def write(args, trees, rows, rates, window: float) -> None:
                       "median_new": new, "ratio": new / old})  # fmt: skip
     commits = {side: commit(tree) for side, tree in trees.items()}
     clock = (f"wall time, torch threads {args.threads}" if args.clock == "wall"
-             else "process CPU time, torch threads 1")  # fmt: skip
+             else "process CPU time (fastest fifth), torch threads 1")  # fmt: skip
     meta = {"command": command, "commits": commits, "window_s": round(window), "clock": args.clock,
             "threads": args.threads, "batch": args.batch, "updates": args.updates,
             "repeats": args.repeats, "date": time.strftime("%Y-%m-%d %H:%M")}  # fmt: skip
