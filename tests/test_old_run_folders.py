@@ -120,3 +120,10 @@ def test_the_converter_makes_an_old_torchrl_td3_folder_resume(tmp_path):
     assert all(torch.equal(a, b) for a, b in zip(moments, old_moments, strict=True))
     cfg.total_frames = 150
     assert train(cfg, run)["frames"] == 150
+
+
+def test_an_unknown_old_impl_is_named():
+    from sacrl.algos.sac import make_sac
+
+    with pytest.raises(ValueError, match="algo.impl='jax' is invalid"):
+        make_sac(None, impl="jax")

@@ -63,6 +63,9 @@ def test_a_seeds_state_is_a_lone_modules_state_dict():
     stack.flat.load_seed_flat(other, 1, lone_flat)
     assert torch.equal(stack.flat.seed_flat(other, 1), lone_flat)
     assert not stack.flat.seed_flat(other, 0).abs().sum()  # seed 0 untouched
+    stack.flat.load_seed_state(2, {k: torch.zeros_like(v) for k, v in state.items()})
+    assert not stack(x.expand(3, 4, 3))[2].abs().sum()  # written into the buffer: seed 2 off
+    assert stack(x.expand(3, 4, 3))[1].abs().sum() > 0
     state["0.2.bias"] = torch.zeros(3)
     with pytest.raises(RuntimeError, match="size mismatch for 0.2.bias"):
         stack.flat.load_seed_state(0, state)
