@@ -22,7 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
-RESULTS = Path(__file__).parent / "results"
+from _common import write_results  # bench/, the script's own folder
+
 SACRL_ENV = {"Reacher-v5": "reacher", "Ant-v5": "ant"}
 
 
@@ -177,7 +178,6 @@ def main() -> None:
 
 
 def write(table: list[dict], args) -> None:
-    RESULTS.mkdir(exist_ok=True)
     command = "python bench/throughput.py " + " ".join(sys.argv[1:])
     meta = {
         "command": command,
@@ -187,12 +187,7 @@ def write(table: list[dict], args) -> None:
         "repeats": args.repeats,
         "date": time.strftime("%Y-%m-%d"),
     }
-    (RESULTS / f"{args.name}.json").write_text(json.dumps({"meta": meta, "rows": table}, indent=2))
     lines = [
-        f"# {args.name}",
-        "",
-        f"`{command}`",
-        "",
         f"{args.repeats} alternating runs each, {args.frames} learning frames after "
         f"{args.warmup} random ones, torch threads {args.threads}, medians.",
         "",
@@ -204,8 +199,7 @@ def write(table: list[dict], args) -> None:
             f"| {row['env']} | {row['algo']} | {row['sacrl_median']:.1f} | "
             f"{row['sb3_median']:.1f} | {row['ratio']:.2f}x |"
         )
-    (RESULTS / f"{args.name}.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_results(args.name, meta, table, lines)
 
 
 if __name__ == "__main__":

@@ -17,9 +17,8 @@ import statistics
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-RESULTS = Path(__file__).parent / "results"
+from _common import write_results  # bench/, the script's own folder
 
 
 def random_batch(env, size: int):
@@ -96,14 +95,19 @@ def measure(algo: str, env: str, args) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def rate_arguments(p: argparse.ArgumentParser, repeats: int) -> None:
+    """The settings of an update-rate measurement (here and in update_rate_ab.py)."""
     p.add_argument("--envs", nargs="+", default=["reacher", "ant"])
     p.add_argument("--algos", nargs="+", default=["sac", "sac_v", "td3"])
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--repeats", type=int, default=repeats)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--updates", type=int, default=500)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    rate_arguments(p, repeats=3)
     p.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--name", default="update_rate")
     p.add_argument("extra", nargs="*", help="sacrl overrides, after --")
@@ -144,13 +148,7 @@ def write(rows: list[dict], args) -> None:
         "extra": args.extra,
         "date": time.strftime("%Y-%m-%d"),
     }
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / f"{args.name}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
     lines = [
-        f"# {args.name}",
-        "",
-        f"`{command}`",
-        "",
         f"Batch {args.batch}, each algo's default networks unless overridden, torch threads "
         f"{args.threads}, {args.updates} timed updates after 21 untimed, median of "
         f"{args.repeats} fresh processes.",
@@ -163,8 +161,7 @@ def write(rows: list[dict], args) -> None:
             f"| {r['env']} | {r['algo']} | {r['median_updates_per_s']:.1f} | "
             f"{r['median_first_call_s']:.2f} |"
         )
-    (RESULTS / f"{args.name}.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_results(args.name, meta, rows, lines)
 
 
 if __name__ == "__main__":

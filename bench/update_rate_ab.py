@@ -23,7 +23,8 @@ import sys
 import time
 from pathlib import Path
 
-RESULTS = Path(__file__).parent / "results"
+from _common import write_results  # bench/, the script's own folder
+from update_rate import rate_arguments
 
 
 def commit(tree: Path) -> str:
@@ -84,12 +85,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--old", type=Path, required=True)
     p.add_argument("--new", type=Path, default=Path("."))
-    p.add_argument("--envs", nargs="+", default=["reacher", "ant"])
-    p.add_argument("--algos", nargs="+", default=["sac", "sac_v", "td3"])
-    p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--batch", type=int, default=256)
-    p.add_argument("--updates", type=int, default=500)
+    rate_arguments(p, repeats=5)
     p.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     p.add_argument("--name", default="update_rate_ab")
     args = p.parse_args()
@@ -122,13 +118,7 @@ def write(args, trees, rows, rates, window: float) -> None:
     meta = {"command": command, "commits": commits, "window_s": round(window), "clock": args.clock,
             "threads": args.threads, "batch": args.batch, "updates": args.updates,
             "repeats": args.repeats, "date": time.strftime("%Y-%m-%d %H:%M")}  # fmt: skip
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / f"{args.name}.json").write_text(json.dumps({"meta": meta, "rows": table}, indent=2))
     lines = [
-        f"# {args.name}",
-        "",
-        f"`{command}`",
-        "",
         f"- old: `{commits['old']}`",
         f"- new: `{commits['new']}`",
         "",
@@ -143,8 +133,7 @@ def write(args, trees, rows, rates, window: float) -> None:
     for r in table:
         lines.append(f"| {r['env']} | {r['algo']} | {r['median_old']:.1f} | "
                      f"{r['median_new']:.1f} | {r['ratio']:.3f} |")  # fmt: skip
-    (RESULTS / f"{args.name}.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_results(args.name, meta, table, lines)
 
 
 if __name__ == "__main__":
