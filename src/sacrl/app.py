@@ -85,18 +85,16 @@ def grid_identity(cfg: DictConfig) -> None:
             wandb.name = wandb.get("name") or (",".join(overrides) or f"job{hc.job.num}")
 
 
-def quiet_torchrl() -> None:
+def quiet_libraries() -> None:
     """TorchRL logs INFO lines with ANSI colour codes to stdout: they land in log files and
-    cut through the progress bar. Warnings stay; RL_LOGGING_LEVEL=INFO brings the rest."""
+    cut through the progress bar (RL_LOGGING_LEVEL=INFO brings them back); PyOpenGL, loaded
+    for MuJoCo's renderer, says at INFO that an optional module is missing. Warnings stay."""
     if "RL_LOGGING_LEVEL" not in os.environ:
         logging.getLogger("torchrl").setLevel(logging.WARNING)
+    logging.getLogger("OpenGL").setLevel(logging.WARNING)
 
 
 def _job(cfg: DictConfig) -> dict:
-    from sacrl import run
-
-    quiet_torchrl()
-
     if cfg.resume:
         run_dir = Path(cfg.resume)
         cfg = resumed_config(run_dir, list(HydraConfig.get().overrides.task))
@@ -105,6 +103,10 @@ def _job(cfg: DictConfig) -> dict:
         if in_grid():
             grid_identity(cfg)
     print(f"sacrl: run folder {run_dir.resolve()}", flush=True)  # first: a log says where
+    quiet_libraries()
+    from sacrl import run  # torch, TorchRL, MuJoCo: seconds, after the line above
+
+    quiet_libraries()  # the loggers exist now
     summary = run.train(cfg, run_dir)
     last = summary["last_eval"]
     print(
