@@ -189,8 +189,9 @@ def test_every_seed_of_a_group_can_start_from_init_from(tmp_path):
 
 
 def test_seed_config_is_a_lone_runs_with_its_own_wandb_name():
-    cfg = make_cfg("seeds_per_process=3", "seed=5", "logger=wandb", "+logger.wandb.name=job")
+    cfg = make_cfg("seeds_per_process=3", "seed=5", "logger=wandb", "+logger.wandb.name=job",
+                   "progress=true")  # fmt: skip
     one = seed_config(cfg, 6, first=False)
     assert one.seed == 6 and one.seeds_per_process == 1 and one.progress is False
     assert one.logger.wandb.name == "job,seed=6"
-    assert seed_config(cfg, 5, first=True).progress == cfg.progress
+    assert seed_config(cfg, 5, first=True).progress is True  # one bar: the first seed's
