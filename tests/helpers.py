@@ -168,3 +168,12 @@ def update_once(algo, batch) -> TensorDictBase:
     as the loop draws it (right before the step); seed 0's outputs."""
     noise = algo.draw_noise(1, batch.shape[0])
     return algo.update([batch], [None if noise is None else noise[0]])[0]
+
+
+def config_choices(group: str) -> list[str]:
+    """The options of a config group: the YAML files in conf/<group>/."""
+    return sorted(p.stem for p in (Path(config_dir()) / group).glob("*.yaml"))
+
+
+ALGOS, ENVS, LOGGERS = config_choices("algo"), config_choices("env"), config_choices("logger")
+OPTIONAL_ENVS = {"drake_reach": "pydrake"}  # env -> the package it needs

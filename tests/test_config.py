@@ -13,16 +13,9 @@ from sacrl.app import config_dir
 from sacrl.envs import make_env
 from sacrl.validate import validate
 from tests.conftest import make_cfg
+from tests.helpers import ALGOS, ENVS, LOGGERS, OPTIONAL_ENVS, config_choices
 
 CONF = Path(config_dir())
-
-
-def _choices(group: str) -> list[str]:
-    return sorted(p.stem for p in (CONF / group).glob("*.yaml"))
-
-
-ALGOS, ENVS, LOGGERS = _choices("algo"), _choices("env"), _choices("logger")
-OPTIONAL_ENVS = {"drake_reach": "pydrake"}
 
 
 def test_every_group_has_choices():
@@ -54,7 +47,7 @@ def test_several_loggers_at_once():
     assert set(cfg.logger) == {"csv", "tensorboard", "wandb"}
 
 
-@pytest.mark.parametrize("experiment", _choices("experiment"))
+@pytest.mark.parametrize("experiment", config_choices("experiment"))
 def test_experiment_composes_and_validates(experiment):
     cfg = make_cfg(f"+experiment={experiment}", tiny=False)
     validate(cfg)  # e.g. an evaluation schedule that evaluates within the budget
@@ -66,7 +59,7 @@ def test_stairs_sac_v_is_report_004s_sac():
     sac_v with Table I's settings, on the env and evaluation of the ES preset."""
     cfg = make_cfg("+experiment=stairs_sac_v", tiny=False)
     es = make_cfg("+experiment=stairs_es", tiny=False)
-    assert cfg.algo._target_.endswith("sac_v.make_sac_v") and cfg.env == es.env
+    assert cfg.algo._target_ == "sacrl.algos.sac_v.SACV" and cfg.env == es.env
     table_1 = dict(batch_size=128, buffer_size=1_000_000, total_frames=1_000_000, seed=42)
     assert {k: cfg[k] for k in table_1} == table_1
     a = cfg.algo

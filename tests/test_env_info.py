@@ -14,7 +14,7 @@ from sacrl.evaluation import EpisodeInfo, evaluate
 from sacrl.run import train
 from sacrl.validate import validate
 from tests.conftest import make_cfg, metrics_rows
-from tests.test_config import ENVS, OPTIONAL_ENVS
+from tests.helpers import ENVS, OPTIONAL_ENVS
 
 
 @pytest.mark.parametrize("env", ENVS)

@@ -53,7 +53,7 @@ def shape_fitness(returns: np.ndarray, how: str) -> np.ndarray:
     returns = np.asarray(returns, dtype=np.float64)
     if how == "centred_rank":
         return centred_ranks(returns)
-    if how == "zscore":  # report 004's public code
+    if how == "zscore":  # (f - mean) / std, as the stairs study's code
         return (returns - returns.mean()) / (returns.std() + 1e-8)
     if how == "raw":
         return returns

@@ -144,8 +144,8 @@ def tanh_gaussian_actor(env, hidden_sizes: Sequence[int], device) -> Probabilist
 def bounded_deterministic_actor(
     env, hidden_sizes: Sequence[int], device, max_val: float = 1.0
 ) -> TensorDictSequential:
-    """a = mid + max_val * half * tanh(MLP(s)) (TD3, DDPG): report 002's ``max_val *
-    tanh(x)`` on the env's action bounds (max_val = 1 spans them)."""
+    """a = mid + max_val * half * tanh(MLP(s)) (TD3, DDPG): ``max_val * tanh(x)``
+    on the env's action bounds (max_val = 1 spans them; below 1 it caps each move)."""
     if not 0 < max_val <= 1:
         raise ValueError(f"max_val must be in (0, 1], got {max_val}")
     low, high = action_bounds(env, device)

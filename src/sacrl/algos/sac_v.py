@@ -12,7 +12,7 @@ d is ``terminated`` (a time-limit truncation still bootstraps). One reparameteri
 a ~ pi(.|s) serves both Eq. 5 (detached) and Eq. 12.
 
 Temperature and reward scale. The paper has no alpha: it multiplies rewards by a scale r_s
-(5 for Ant in the authors' settings; report 000's temperature knob). Both are here, and
+(5 for Ant in the authors' settings: the temperature knob). Both are here, and
 ``alpha`` is fixed. With alpha = 1 and rewards times r_s, dividing the soft Bellman
 equations by r_s shows Q / r_s and V / r_s are the soft values for alpha = 1 / r_s with
 unscaled rewards, and J_pi is r_s times the alpha = 1 / r_s objective: same optimum, value

@@ -7,7 +7,7 @@ just-updated critics, then a Polyak step of the target actor and target critics.
 scales are fractions of the half action range, as in the authors' code (``policy_noise *
 max_action``). The critic loss is squared error summed over the two critics: 2 x the
 paper's mean-squared TD error per critic, to which Adam is invariant. The actor is
-``max_val * tanh`` on the action bounds (report 002); max_val = 1 spans them.
+``max_val * tanh`` on the action bounds; max_val = 1 spans them.
 
 Seed k's actor and target actor are member k of stacks over K, its critics and their targets
 members 2k and 2k+1 of stacks over 2K; the seeds share the step counter (they run in
