@@ -96,7 +96,10 @@ def reference(tmp: Path) -> Path:
     return ref
 
 
-@case("kill -9 at random moments, resumed each time", "final weights and evaluations equal an uninterrupted run")  # noqa: E501
+@case(
+    "kill -9 at random moments, resumed each time",
+    "final weights and evaluations equal an uninterrupted run",
+)  # noqa: E501
 def kill_random(tmp: Path) -> tuple[bool, str]:
     ref, run = reference(tmp), tmp / "killed"
     rng, kills = random.Random(0), 0
@@ -118,7 +121,10 @@ def kill_random(tmp: Path) -> tuple[bool, str]:
     return same and ev_same, f"{kills} kills, weights equal: {same}, evaluations equal: {ev_same}"
 
 
-@case("two resumes of one folder, 1 s apart", "the second stops with one line naming the holder; the folder stays whole")  # noqa: E501
+@case(
+    "two resumes of one folder, 1 s apart",
+    "the second stops with one line naming the holder; the folder stays whole",
+)  # noqa: E501
 def two_resumes(tmp: Path) -> tuple[bool, str]:
     run = tmp / "twice"
     sacrl(*TINY, f"hydra.run.dir={run}", cwd=tmp)
@@ -128,26 +134,39 @@ def two_resumes(tmp: Path) -> tuple[bool, str]:
     first.communicate(timeout=600)
     held = second.returncode == 2 and "in use by pid" in second.stderr and one_line(second)
     params(run)  # loads: checksum checked
-    return held and first.returncode == 0, f"second exit {second.returncode}: {second.stderr.strip()[-120:]}"  # noqa: E501
+    return (
+        held and first.returncode == 0,
+        f"second exit {second.returncode}: {second.stderr.strip()[-120:]}",
+    )  # noqa: E501
 
 
-@case("a new run aimed at a finished run's folder", "refused (exit 2), nothing trained, metrics unchanged")  # noqa: E501
+@case(
+    "a new run aimed at a finished run's folder",
+    "refused (exit 2), nothing trained, metrics unchanged",
+)  # noqa: E501
 def new_into_old(tmp: Path) -> tuple[bool, str]:
     ref = reference(tmp)
     before = (ref / "metrics.csv").read_bytes()
     out = sacrl(*TINY, "seed=5", "algo.lr=1e-2", f"hydra.run.dir={ref}", cwd=tmp)
     same = (ref / "metrics.csv").read_bytes() == before
-    return out.returncode == 2 and same and one_line(out), f"exit {out.returncode}, metrics unchanged: {same}"  # noqa: E501
+    return out.returncode == 2 and same and one_line(
+        out
+    ), f"exit {out.returncode}, metrics unchanged: {same}"  # noqa: E501
 
 
-@case("resume with algo.lr=, seed=, buffer_size= changed", "each refused naming the key; status stays done")  # noqa: E501
+@case(
+    "resume with algo.lr=, seed=, buffer_size= changed",
+    "each refused naming the key; status stays done",
+)  # noqa: E501
 def resume_changes(tmp: Path) -> tuple[bool, str]:
     ref = reference(tmp)
     seen = []
     for override in ("algo.lr=0.01", "seed=5", "buffer_size=500", "algo.gamma=5"):
         out = sacrl(f"resume={ref}", override, cwd=tmp)
         status = json.loads((ref / "status.json").read_text())["status"]
-        seen.append(out.returncode == 2 and override.split("=")[0] in out.stderr and status == "done")  # noqa: E501
+        seen.append(
+            out.returncode == 2 and override.split("=")[0] in out.stderr and status == "done"
+        )  # noqa: E501
     return all(seen), f"refused and done: {seen}"
 
 
@@ -162,7 +181,9 @@ def resume_extend(tmp: Path) -> tuple[bool, str]:
     return ok, f"exit {out.returncode}, config says 800: {'total_frames: 800' in text}"
 
 
-@case("algo.lr=inf (divergence)", "exit 4, status diverged, nan in metrics, no non-finite checkpoint")  # noqa: E501
+@case(
+    "algo.lr=inf (divergence)", "exit 4, status diverged, nan in metrics, no non-finite checkpoint"
+)  # noqa: E501
 def diverge(tmp: Path) -> tuple[bool, str]:
     run = tmp / "diverge"
     out = sacrl(*TINY, "algo.lr=inf", f"hydra.run.dir={run}", cwd=tmp)
@@ -186,7 +207,10 @@ def _damage(path: Path, how: str) -> None:
     path.write_bytes(bytes(data))
 
 
-@case("last.pt truncated / garbage / one flipped bit", "found; the previous checkpoint used with a warning; the run finishes")  # noqa: E501
+@case(
+    "last.pt truncated / garbage / one flipped bit",
+    "found; the previous checkpoint used with a warning; the run finishes",
+)  # noqa: E501
 def damaged_last(tmp: Path) -> tuple[bool, str]:
     seen = []
     for how in ("truncated", "garbage", "bit"):
@@ -217,10 +241,15 @@ def lost_ckpt(tmp: Path) -> tuple[bool, str]:
     sacrl(*TINY, f"hydra.run.dir={run}", cwd=tmp)
     shutil.rmtree(run / "ckpt")
     out = sacrl(f"resume={run}", "total_frames=700", cwd=tmp)
-    return out.returncode == 2 and one_line(out), f"exit {out.returncode}: {out.stderr.strip()[-100:]}"  # noqa: E501
+    return out.returncode == 2 and one_line(
+        out
+    ), f"exit {out.returncode}: {out.stderr.strip()[-100:]}"  # noqa: E501
 
 
-@case("metrics.csv's last line cut mid-write, then resume", "the partial line dropped, frames increasing")  # noqa: E501
+@case(
+    "metrics.csv's last line cut mid-write, then resume",
+    "the partial line dropped, frames increasing",
+)  # noqa: E501
 def cut_metrics(tmp: Path) -> tuple[bool, str]:
     run = tmp / "cut"
     sacrl(*TINY, f"hydra.run.dir={run}", cwd=tmp)
@@ -250,7 +279,10 @@ def es_orphans(tmp: Path) -> tuple[bool, str]:
     return len(kids) >= 2 and not alive, f"{len(kids)} workers, alive after 5 s: {len(alive)}"
 
 
-@case("Ctrl-C during start-up; then SIGHUP while training", "one line, exit 3; SIGHUP: exit 3 and a checkpoint")  # noqa: E501
+@case(
+    "Ctrl-C during start-up; then SIGHUP while training",
+    "one line, exit 3; SIGHUP: exit 3 and a checkpoint",
+)  # noqa: E501
 def signals(tmp: Path) -> tuple[bool, str]:
     proc = sacrl(*TINY, f"hydra.run.dir={tmp / 'sigint'}", cwd=tmp, wait=False)
     time.sleep(0.4)
@@ -267,7 +299,9 @@ def signals(tmp: Path) -> tuple[bool, str]:
     return quiet and hup, f"SIGINT at start-up quiet: {quiet}; SIGHUP checkpointed: {hup}"
 
 
-@case("disk full (a 3 MB tmpfs) while checkpointing", "one line, a failure recorded, no partial file")  # noqa: E501
+@case(
+    "disk full (a 3 MB tmpfs) while checkpointing", "one line, a failure recorded, no partial file"
+)  # noqa: E501
 def disk_full(tmp: Path) -> tuple[bool, str]:
     mnt = tmp / "small"
     mnt.mkdir()
@@ -281,7 +315,10 @@ def disk_full(tmp: Path) -> tuple[bool, str]:
                     cwd=tmp)  # fmt: skip
         partial = list(run.rglob("*.tmp"))
         ok = out.returncode == 1 and one_line(out) and not partial
-        return ok, f"exit {out.returncode}, partial files {len(partial)}: {out.stderr.strip()[-100:]}"  # noqa: E501
+        return (
+            ok,
+            f"exit {out.returncode}, partial files {len(partial)}: {out.stderr.strip()[-100:]}",
+        )  # noqa: E501
     finally:
         subprocess.run(["umount", str(mnt)], capture_output=True)
 
@@ -295,7 +332,10 @@ BAD = ["seed=-1", "algo.hidden_sizes=[0]", "algo.hidden_sizes=[-5]", "algo.hidde
        "frames_per_batch=2.5", "device=tpu", "total_frames=1020"]  # fmt: skip
 
 
-@case("bad values, one run each", "exit 2, one line naming the key, no traceback, under 2 s, no folder left")  # noqa: E501
+@case(
+    "bad values, one run each",
+    "exit 2, one line naming the key, no traceback, under 2 s, no folder left",
+)  # noqa: E501
 def bad_values(tmp: Path) -> tuple[bool, str]:
     failing = []
     for i, item in enumerate(BAD):
@@ -347,7 +387,9 @@ def write(rows: list[dict], name: str) -> None:
              "| case | expected | observed | pass |", "|---|---|---|---|"]  # fmt: skip
     for r in rows:
         observed = r["observed"].replace("|", "/")
-        lines.append(f"| {r['case']} | {r['expected']} | {observed} | {'yes' if r['pass'] else 'NO'} |")  # noqa: E501
+        lines.append(
+            f"| {r['case']} | {r['expected']} | {observed} | {'yes' if r['pass'] else 'NO'} |"
+        )  # noqa: E501
     (RESULTS / f"{name}.md").write_text("\n".join(lines) + "\n")
 
 

@@ -162,8 +162,15 @@ def _batch(n: int, seed: int) -> TensorDict:
         (["seeds_per_process=0"], "seeds_per_process=0"),
         (["seeds_per_process=2", "algo=torchrl_td3"], "TorchRLLoss) trains one seed"),
         (["seeds_per_process=2", "algo=redq"], "TorchRLLoss) trains one seed"),
-        (["seeds_per_process=2", "algo=es", "algo.population=4", "algo.eval_every_generations=0"],
-         "make_es) trains one seed"),  # fmt: skip
+        (
+            [
+                "seeds_per_process=2",
+                "algo=es",
+                "algo.population=4",
+                "algo.eval_every_generations=0",
+            ],
+            "make_es) trains one seed",
+        ),  # fmt: skip
     ],
 )
 def test_bad_seed_group_settings_name_the_key(overrides, words, tmp_path):
