@@ -131,29 +131,25 @@ class Lane:
         if crossed(self.s.ckpt_every, before, after):
             self.save(ckpt.LAST)
 
-    def log_row(self, evaluate: bool) -> dict:
-        """One row of metrics: counters, training means since the last row, switch columns
-        (e.g. ``working_legs``) and, with ``evaluate``, the evaluation."""
-        train = self.acc.flush()
-        row = {**asdict(self.counters), **train, **self.info.flush("train")}
+    def log_row(self, evaluate: bool, train: bool = True) -> dict:
+        """One row of metrics: counters, training means since the last row (unless
+        ``train`` is off: they stay for the next row), switch columns (e.g.
+        ``working_legs``) and, with ``evaluate``, the evaluation."""
+        means = {**self.acc.flush(), **self.info.flush("train")} if train else {}
+        row = {**asdict(self.counters), **means}
         for switch in self.switches:
             row.update(switch.columns())
         if evaluate:
             row.update(self.evaluator(self.algo, self.counters))
         self.sink.row(row)  # a non-finite loss is written as nan, then the run stops
-        check_finite(train, self.counters.frames)
+        check_finite(means, self.counters.frames)
         return row
 
     def final_eval(self) -> None:
-        """At the budget: the final policy's evaluation, unless it was just evaluated. Its
-        row holds no training means (those stay for the next row, should the run go on)."""
-        if self.s.eval_every <= 0 or self.evaluator.last_frames == self.counters.frames:
-            return
-        row = asdict(self.counters)
-        for switch in self.switches:
-            row.update(switch.columns())
-        row.update(self.evaluator(self.algo, self.counters))
-        self.sink.row(row)
+        """At the budget: the final policy's evaluation, unless it was just evaluated; the
+        training means stay for the next row, should the run go on."""
+        if self.s.eval_every > 0 and self.evaluator.last_frames != self.counters.frames:
+            self.log_row(evaluate=True, train=False)
 
     def state_dict(self) -> dict:
         acc = self.acc
