@@ -182,11 +182,11 @@ def resume_extend(tmp: Path) -> tuple[bool, str]:
 
 
 @case(
-    "algo.lr=inf (divergence)", "exit 4, status diverged, nan in metrics, no non-finite checkpoint"
+    "algo.lr=1e30 (divergence: float32 overflows within a few updates)", "exit 4, status diverged, nan in metrics, no non-finite checkpoint"
 )  # noqa: E501
 def diverge(tmp: Path) -> tuple[bool, str]:
     run = tmp / "diverge"
-    out = sacrl(*TINY, "algo.lr=inf", f"hydra.run.dir={run}", cwd=tmp)
+    out = sacrl(*TINY, "algo.lr=1e30", f"hydra.run.dir={run}", cwd=tmp)
     status = json.loads((run / "status.json").read_text())
     nan = "nan" in (run / "metrics.csv").read_text()
     finite = True
@@ -329,7 +329,13 @@ BAD = ["seed=-1", "algo.hidden_sizes=[0]", "algo.hidden_sizes=[-5]", "algo.hidde
        "env.kwargs.tolerance=-1", "frames_per_batch=5000", "utd_ratio=0", "algo.lr=-1",
        "env.max_episode_steps=0", "env.max_episode_steps=-1", "threads=0", "progress=maybe",
        "device=cpu:7", "+unknownkey=1", "+algo.lrr=1e-3", "total_frames=1.5",
-       "frames_per_batch=2.5", "device=tpu", "total_frames=1020"]  # fmt: skip
+       "frames_per_batch=2.5", "device=tpu", "total_frames=1020", "algo.lr=inf",
+       "env=stairs env.kwargs.n_steps=0", "algo=td3 algo.policy_delay=1.5",
+       "algo=es algo.population=7", "algo=redq seeds_per_process=2",
+       "env=ant_3leg env.kwargs.disabled_legs=[5]", "+env.kwargs.tolerence=0.1",
+       "logger=wandb +logger.wandb.projct=x", "logger=wandb logger.wandb.mode=on",
+       "eval_every=100000", "batch_size=0", "algo.gamma=1.5"]  # fmt: skip
+# Each item: the overrides of one run; the last one's key must be named.
 
 
 @case(
@@ -342,12 +348,12 @@ def bad_values(tmp: Path) -> tuple[bool, str]:
         run = tmp / "bad" / f"case{i}"  # an override's brackets would not parse in a path
         start = time.perf_counter()
         try:
-            out = sacrl(*TINY, item, f"hydra.run.dir={run}", cwd=tmp, timeout=60)
+            out = sacrl(*TINY, *item.split(), f"hydra.run.dir={run}", cwd=tmp, timeout=60)
         except subprocess.TimeoutExpired:
             failing.append(f"{item} (still running after 60 s: killed)")
             continue
         took = time.perf_counter() - start
-        key = item.lstrip("+").split("=")[0]
+        key = item.split()[-1].lstrip("+").split("=")[0]
         good = out.returncode == 2 and one_line(out) and key in out.stderr
         if not good or took > 2.0 or (run / "config.yaml").exists() or run.exists():
             failing.append(f"{item} (exit {out.returncode}, {took:.1f} s"

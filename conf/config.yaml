@@ -38,6 +38,9 @@ init_from: null            # a run folder or checkpoint whose algo state (networ
                            # ignored when resuming (resume wins)
 
 hydra:
+  callbacks:
+    check_first:   # the config is checked before Hydra makes the run folder
+      _target_: sacrl.app.CheckFirst
   run:
     dir: ${sacrl_run_dir:${resume},outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${sacrl_unique:}}
   sweep:

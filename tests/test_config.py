@@ -11,7 +11,7 @@ from hydra.utils import instantiate
 from sacrl.algos import SeedView
 from sacrl.app import config_dir
 from sacrl.envs import make_env
-from sacrl.validate import validate
+from sacrl.schema import validate
 from tests.conftest import make_cfg
 from tests.helpers import ALGOS, ENVS, LOGGERS, OPTIONAL_ENVS, config_choices
 

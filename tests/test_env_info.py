@@ -12,7 +12,7 @@ from sacrl.envs import make_env
 from sacrl.errors import ConfigError
 from sacrl.evaluation import EpisodeInfo, evaluate
 from sacrl.run import train
-from sacrl.validate import validate
+from sacrl.schema import validate
 from tests.conftest import make_cfg, metrics_rows
 from tests.helpers import ENVS, OPTIONAL_ENVS
 

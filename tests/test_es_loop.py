@@ -17,7 +17,7 @@ from sacrl.errors import ConfigError
 from sacrl.loops.evolution import opened_run
 from sacrl.loops.evolution.population import InProcess, ProcessPool, SliceWorker, make_gym_env
 from sacrl.run import train
-from sacrl.validate import validate
+from sacrl.schema import validate
 from tests.conftest import make_cfg
 
 ES_TINY = [

@@ -14,7 +14,7 @@ from sacrl import checkpoint as ckpt
 from sacrl.errors import ConfigError
 from sacrl.loops.offpolicy import opened_run
 from sacrl.run import train
-from sacrl.validate import validate
+from sacrl.schema import validate
 from tests.conftest import make_cfg, metrics_rows
 from tests.helpers import without_final_eval
 

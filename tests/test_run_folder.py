@@ -19,8 +19,9 @@ from omegaconf import OmegaConf
 from sacrl import checkpoint as ckpt
 from sacrl import status as run_status
 from sacrl.errors import ConfigError, FolderInUse
+from sacrl.resuming import RESUMES
 from sacrl.run import train
-from sacrl.rundir import RESUMES, held
+from sacrl.rundir import held
 from tests.conftest import make_cfg, metrics_rows
 from tests.helpers import rows, sacrl
 
@@ -103,7 +104,7 @@ def test_a_resume_records_what_it_changed(tmp_path):
 
 
 def test_divergence_stops_the_run_as_diverged_and_writes_nan(tmp_path):
-    summary = train(make_cfg("algo.lr=inf", "ckpt_every=100"), tmp_path)
+    summary = train(make_cfg("algo.lr=1e30", "ckpt_every=100"), tmp_path)
     assert summary["status"] == "diverged"
     status = run_status.read(tmp_path)
     assert status["status"] == "diverged" and "not finite" in status["error"]
@@ -116,7 +117,7 @@ def test_divergence_stops_the_run_as_diverged_and_writes_nan(tmp_path):
 
 
 def test_divergence_exits_with_its_own_code(tmp_path):
-    out = sacrl("total_frames=300", "init_random_frames=100", "algo.lr=inf",
+    out = sacrl("total_frames=300", "init_random_frames=100", "algo.lr=1e30",
                 "algo.hidden_sizes=[32,32]", "batch_size=32", "eval_every=0", "threads=1",
                 f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)  # fmt: skip
     assert out.returncode == 4, out.stderr

@@ -13,11 +13,13 @@ from tensordict import TensorDict
 from sacrl import checkpoint as ckpt
 from sacrl.app import config_dir
 from sacrl.envs import make_env
-from sacrl.errors import ConfigError
+from sacrl.errors import ConfigError, FolderInUse
 from sacrl.loops.offpolicy import opened_run
 from sacrl.loops.offpolicy.seeds import seed_config
 from sacrl.reporting.runs import find_runs, group_runs
+from sacrl.resuming import RESUMES
 from sacrl.run import train
+from sacrl.rundir import held
 from tests.conftest import make_cfg
 from tests.helpers import (
     algo_state,
@@ -202,3 +204,30 @@ def test_seed_config_is_a_lone_runs_with_its_own_wandb_name():
     assert one.seed == 6 and one.seeds_per_process == 1 and one.progress is False
     assert one.logger.wandb.name == "job,seed=6"
     assert seed_config(cfg, 5, first=True).progress is True  # one bar: the first seed's
+
+
+def test_a_group_holds_each_seed_folder(tmp_path):
+    """A lone resume of a group's seed running elsewhere: the group's resume stops with one
+    line naming the seed's folder, and changes nothing in either."""
+    run = tmp_path / "g"
+    train(make_cfg(*GROUP, "total_frames=200", "eval_every=200"), run)
+    before = {p: (run / p / "status.json").read_text() for p in (".", "seed0", "seed1")}
+    with held(run / "seed1"):  # as `python -m sacrl resume=<g>/seed1` would
+        with pytest.raises(FolderInUse, match="seed1 is in use"):
+            train(make_cfg(*GROUP, "total_frames=400", f"resume={run}"), run)
+    assert {p: (run / p / "status.json").read_text() for p in before} == before
+    assert OmegaConf.load(run / "config.yaml").total_frames == 200
+    assert not (run / RESUMES).exists()
+
+
+def test_a_group_resume_rewrites_each_seed_config(tmp_path):
+    run = tmp_path / "g"
+    train(make_cfg(*GROUP, "total_frames=200", "eval_every=200"), run)
+    train(make_cfg(*GROUP, "total_frames=400", "eval_every=200", f"resume={run}"), run)
+    for seed in (0, 1):
+        folder = run / f"seed{seed}"
+        saved = OmegaConf.load(folder / "config.yaml")
+        assert (saved.total_frames, saved.seed, saved.seeds_per_process) == (400, seed, 1)
+        (entry,) = [json.loads(line) for line in (folder / RESUMES).read_text().splitlines()]
+        assert entry["changed"] == {"total_frames": [200, 400]}
+        assert json.loads((folder / "status.json").read_text())["status"] == "done"

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import pytest
+import torch
 
 from sacrl.errors import ConfigError
 from sacrl.run import train
-from sacrl.validate import validate
+from sacrl.schema import validate
 from tests.conftest import make_cfg
 
 BAD = [
@@ -21,7 +22,6 @@ BAD = [
     ("eval_every=-10", "eval_every=-10"),
     ("init_random_frames=5000", "init_random_frames=5000"),  # budget is 300
     ("device=tpu", "device='tpu'"),
-    ("device=cuda:7", "device='cuda:7'"),
     ("video_size=[0,240]", "video_size=[0, 240]"),
 ]
 
@@ -31,6 +31,13 @@ def test_bad_value_is_named(override, named):
     with pytest.raises(ConfigError) as err:
         validate(make_cfg(override))
     assert named in str(err.value)
+
+
+@pytest.mark.skipif(torch.cuda.device_count() > 7, reason="this machine has a cuda:7")
+def test_a_device_this_machine_lacks_is_named_before_any_work(tmp_path):
+    with pytest.raises(ConfigError, match=r"^device='cuda:7' is invalid: "):
+        train(make_cfg("device=cuda:7"), tmp_path / "run")
+    assert not (tmp_path / "run").exists()
 
 
 def test_bad_value_stops_before_any_work(tmp_path):

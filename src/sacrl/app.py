@@ -10,10 +10,13 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from sacrl.errors import ConfigError, MissingDependency
+from sacrl.resuming import occupied, resume_changes, resumed_config
+from sacrl.status import EXIT
 
 
 def config_dir() -> str:
@@ -35,21 +38,6 @@ OmegaConf.register_new_resolver("sacrl_unique", lambda: str(os.getpid()), replac
 OmegaConf.register_new_resolver(
     "sacrl_hydra_subdir", lambda resume: None if resume else ".hydra", replace=True
 )
-
-
-def resumed_config(run_dir: Path, overrides: list[str]) -> DictConfig:
-    """The saved config of ``run_dir`` with the command line's value overrides on top."""
-    from sacrl.rundir import saved_config
-
-    saved = saved_config(run_dir)
-    extra = [o for o in overrides if not o.startswith("resume=")]
-    for item in extra:
-        key = item.split("=", 1)[0]
-        if key.startswith(("+", "~")) or key in ("algo", "env", "logger", "experiment"):
-            raise ConfigError(f"{item!r}: a resumed run keeps its config groups")
-    cfg = OmegaConf.merge(OmegaConf.load(saved), OmegaConf.from_dotlist(extra))
-    cfg.resume = str(run_dir)
-    return cfg
 
 
 def in_grid() -> bool:
@@ -94,6 +82,44 @@ def quiet_libraries() -> None:
     logging.getLogger("OpenGL").setLevel(logging.WARNING)
 
 
+def checked_job(config: DictConfig, overrides: list[str]) -> tuple[DictConfig, Path | None]:
+    """The job's config (a resume's: the saved one with ``overrides``) and its folder where it
+    is known before Hydra makes it, validated: a ``ConfigError`` names the bad key. Imports
+    no torch, so it answers in about a second."""
+    from sacrl.schema import validate  # pydantic: a fifth of a second, only when checking
+
+    cfg = OmegaConf.masked_copy(config, [k for k in config if k != "hydra"])
+    run_dir = Path(cfg.resume) if cfg.get("resume") else None
+    if run_dir is not None:
+        cfg = resumed_config(run_dir, overrides)
+    validate(cfg)
+    if run_dir is not None:
+        resume_changes(run_dir, cfg)
+    return cfg, run_dir
+
+
+class CheckFirst(Callback):
+    """A single run's config is checked before Hydra makes its folder (``on_run_start``): a
+    bad value leaves no folder, and a new run aimed at a folder that holds one does not
+    overwrite that folder's ``.hydra/``. A grid's jobs are checked each in its own job (a
+    failed job's folder records the error beside the others)."""
+
+    def on_run_start(self, config: DictConfig, **kwargs) -> None:
+        overrides = list(config.hydra.overrides.task)
+        try:
+            _, run_dir = checked_job(config, overrides)
+            if run_dir is None:
+                target = Path(config.hydra.run.dir)
+                if occupied(target):
+                    raise ConfigError(
+                        f"{target} already holds a run: continue it with resume={target}, "
+                        "or give the new run its own folder (hydra.run.dir=...)"
+                    )
+        except ConfigError as err:
+            print(f"sacrl: error: {err}", file=sys.stderr)
+            sys.exit(EXIT["config"])
+
+
 def _job(cfg: DictConfig) -> dict:
     if cfg.resume:
         run_dir = Path(cfg.resume)
@@ -107,7 +133,7 @@ def _job(cfg: DictConfig) -> dict:
     from sacrl import run  # torch, TorchRL, MuJoCo: seconds, after the line above
 
     quiet_libraries()  # the loggers exist now
-    summary = run.train(cfg, run_dir)
+    summary = run.train(cfg, run_dir, validated=not in_grid())  # CheckFirst did
     last = summary["last_eval"]
     print(
         f"sacrl: {summary['status']} after {summary['frames']} frames"
@@ -119,8 +145,6 @@ def _job(cfg: DictConfig) -> dict:
 
 @hydra.main(config_path=config_dir(), config_name="config", version_base="1.3")
 def _hydra_main(cfg: DictConfig) -> None:
-    from sacrl.run import EXIT
-
     try:
         summary = _job(cfg)
     except (ConfigError, MissingDependency, ImportError) as err:

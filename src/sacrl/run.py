@@ -10,17 +10,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import torch
 from omegaconf import DictConfig
 
 from sacrl import status as run_status
-from sacrl.errors import ConfigError, Diverged
+from sacrl.errors import ConfigError, Diverged, FolderInUse
 from sacrl.loops import evolution, offpolicy
-from sacrl.rundir import held, occupied, record_resume, resume_changes
+from sacrl.resuming import occupied, record_resume, resume_changes
+from sacrl.rundir import held
+from sacrl.schema import validate
 from sacrl.signals import GracefulStop
-from sacrl.validate import validate
-
-# Exit codes of ``python -m sacrl`` (README: "Exit codes").
-EXIT = {"done": 0, "failed": 1, "config": 2, "interrupted": 3, "diverged": 4}
 
 
 def opener(cfg: DictConfig):
@@ -28,12 +27,29 @@ def opener(cfg: DictConfig):
     return evolution.opened_run if cfg.algo.get("loop") == "evolution" else offpolicy.opened_run
 
 
-def _checked(cfg: DictConfig, run_dir: Path) -> dict | None:
-    """Validate, then the folder rule: a resume may change only a few keys (returned, to be
-    recorded); a new run may not land in a folder that holds one."""
+def check_device(device: str) -> None:
+    """The schema knows the device names; whether this machine has the device, torch does."""
+    dev = torch.device(device)
+    if dev.type == "cuda" and (dev.index or 0) >= torch.cuda.device_count():
+        have = torch.cuda.device_count()
+        rule = (
+            f"this machine has {have} CUDA device{'s' * (have != 1)}"
+            if have
+            else "CUDA is not available on this machine"
+        )
+        raise ConfigError(f"device={device!r} is invalid: {rule}")
+    if dev.type == "mps" and not torch.backends.mps.is_available():
+        raise ConfigError(f"device={device!r} is invalid: MPS is not available on this machine")
+
+
+def _checked(cfg: DictConfig, run_dir: Path, validated: bool) -> dict | None:
+    """Validate (unless the caller did), then the folder rule: a resume may change only a few
+    keys (returned, to be recorded); a new run may not land in a folder that holds one."""
     resuming = bool(cfg.get("resume"))
     try:
-        validate(cfg)  # before anything is written: a bad config leaves no folder behind
+        if not validated:
+            validate(cfg)  # before anything is written: a bad config leaves no folder behind
+        check_device(str(cfg.device))
     except ConfigError as err:
         if run_dir.exists() and not resuming and not occupied(run_dir):
             run_status.write_failure(run_dir, err)  # a grid job's folder (Hydra made it)
@@ -48,21 +64,25 @@ def _checked(cfg: DictConfig, run_dir: Path) -> dict | None:
     return None
 
 
-def train(cfg: DictConfig, run_dir: str | Path) -> dict:
-    """Run (or, with ``resume`` set, continue) the job; returns a summary.
+def train(cfg: DictConfig, run_dir: str | Path, validated: bool = False) -> dict:
+    """Run (or, with ``resume`` set, continue) the job; returns a summary. ``validated``:
+    the caller has checked ``cfg`` against the schema already (``python -m sacrl`` does,
+    before Hydra makes the folder).
 
     ``status.json`` records how it went (see ``sacrl.status``)."""
     run_dir = Path(run_dir)
-    changes = _checked(cfg, run_dir)
+    changes = _checked(cfg, run_dir, validated)
     with held(run_dir):
-        if changes is not None:
-            frames = (run_status.read(run_dir) or {}).get("frames")
-            record_resume(run_dir, cfg, changes, frames)
-        run_status.write(run_dir, "running", total_frames=int(cfg.total_frames))
         try:
             with opener(cfg)(cfg, run_dir) as loop, GracefulStop() as stop:
+                if changes is not None:  # recorded once the loop holds every folder it needs
+                    frames = (run_status.read(run_dir) or {}).get("frames")
+                    record_resume(run_dir, cfg, changes, frames)
+                run_status.write(run_dir, "running", total_frames=int(cfg.total_frames))
                 loop.stop_requested = stop.requested
                 status = _run(loop, run_dir, cfg)
+        except FolderInUse:
+            raise  # a seed's folder is another process's: this run changed nothing
         except BaseException as err:
             run_status.write_failure(run_dir, err)
             raise

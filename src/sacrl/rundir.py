@@ -5,7 +5,6 @@ the checkpoint to resume from, the Sink that log points go to, seeds and threads
 from __future__ import annotations
 
 import fcntl
-import json
 import logging
 import os
 import random
@@ -14,7 +13,6 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import torch
@@ -199,11 +197,6 @@ def _reason(err: Exception) -> str:
 
 # -- one process, one run, one folder ------------------------------------------------------
 LOCK = ".lock"
-RESUMES = "resumes.jsonl"
-# What a resume may change: the budget, the periods, loggers, progress and threads. Anything
-# else would make the folder's results a mix of two configs.
-RESUMABLE = ("total_frames", "log_every", "eval_every", "ckpt_every", "logger", "progress",
-             "threads", "resume", "init_from")  # fmt: skip
 
 
 @contextmanager
@@ -227,58 +220,3 @@ def held(run_dir: Path) -> Iterator[None]:
         f.write(f"pid {os.getpid()} on {socket.gethostname()} since {started}\n")
         f.flush()
         yield
-
-
-def occupied(run_dir: Path) -> bool:
-    """Whether ``run_dir`` already holds a run (a Hydra job folder with only .hydra/ does not)."""
-    return any((run_dir / name).exists() for name in ("config.yaml", "metrics.csv", "ckpt"))
-
-
-def _flat(cfg) -> dict[str, Any]:
-    container = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
-    out: dict[str, Any] = {}
-    for key, value in container.items():
-        if isinstance(value, dict) and value and key != "logger":
-            out.update({f"{key}.{k}": v for k, v in _flat(value).items()})
-        else:
-            out[key] = value
-    return out
-
-
-def saved_config(run_dir: Path) -> Path:
-    """A run's config.yaml; for a run killed before it wrote one, Hydra's copy of the
-    composed config (``.hydra/config.yaml``, written before any of sacrl's work)."""
-    for path in (run_dir / "config.yaml", run_dir / ".hydra" / "config.yaml"):
-        if path.exists():
-            return path
-    raise ConfigError(f"resume={run_dir} is invalid: no config.yaml there")
-
-
-def resume_changes(run_dir: Path, cfg: DictConfig) -> dict[str, tuple[Any, Any]]:
-    """The keys ``cfg`` changes against the folder's config.yaml, {key: (old, new)}; a change
-    outside ``RESUMABLE`` stops the resume with one line naming the key."""
-    saved = saved_config(run_dir)
-    old, new = _flat(OmegaConf.load(saved)), _flat(cfg)
-    changes = {k: (old.get(k), new.get(k)) for k in old.keys() | new.keys()}
-    changes = {k: v for k, v in sorted(changes.items()) if v[0] != v[1]}
-    for key, (was, now) in changes.items():
-        if key.split(".")[0] not in RESUMABLE:
-            raise ConfigError(
-                f"{key}={now} is invalid on resume: this run was trained with {key}={was}, and a "
-                f"resume may change only {', '.join(RESUMABLE[:-2])}; start a new run instead"
-            )
-    return changes
-
-
-def record_resume(run_dir: Path, cfg: DictConfig, changes: dict, frames: int | None) -> None:
-    """config.yaml says what the run now does; resumes.jsonl keeps what each resume changed."""
-    changed = {k: list(v) for k, v in changes.items() if k != "resume"}
-    entry = {"time": time.strftime("%Y-%m-%dT%H:%M:%S"), "frames": frames, "changed": changed}
-    with open(run_dir / RESUMES, "a") as f:
-        f.write(json.dumps(entry, default=str) + "\n")
-    if changed:
-        saved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
-        saved.resume = None  # the folder's config is the run's, not this command's
-        tmp = run_dir / "config.yaml.tmp"
-        OmegaConf.save(saved, tmp)
-        os.replace(tmp, run_dir / "config.yaml")

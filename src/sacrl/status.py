@@ -13,6 +13,8 @@ import traceback
 from pathlib import Path
 
 FILE = "status.json"
+# Exit codes of ``python -m sacrl`` (README: "Exit codes"), by how the run ended.
+EXIT = {"done": 0, "failed": 1, "config": 2, "interrupted": 3, "diverged": 4}
 
 
 def write(run_dir: str | Path, status: str, **fields) -> None:

@@ -37,7 +37,6 @@ class SeedAlgo:
 
     keys: tuple[str, ...] = ()  # what ``update`` reports, in this order
     noise_draws = 1  # N(0, I) draws of [batch, action] per update
-    many_seeds = True  # seeds_per_process > 1 trains one stack (validate.py reads this)
 
     def __init__(self, env, seeds: int, device, precision: str):
         self.seeds, self.device = int(seeds), torch.device(device)
@@ -174,7 +173,6 @@ def legacy_factory(cls: type, algo: str, **defaults):
         legacy_impl(impl, algo)
         return cls(env, **{**defaults, **kwargs})
 
-    make.many_seeds = True
     return make
 
 

@@ -31,7 +31,7 @@ from sacrl.algos.policies import act_dim, mlp, obs_dim
 class TorchRLLoss:
     """The loop's interface (``base.py``) around one TorchRL loss, for K = 1 seed."""
 
-    many_seeds = False  # validate.py refuses seeds_per_process > 1
+    # One seed a process: sacrl.schema refuses seeds_per_process > 1 for this algo.
 
     def __init__(self, env, *, loss: Callable, networks: dict[str, Callable],
                  hidden_sizes: Sequence[int], lr: float, gamma: float, tau: float,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import logging
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import torch
@@ -17,6 +17,7 @@ from torchrl.envs.utils import ExplorationType
 
 from sacrl import status as run_status
 from sacrl.envs import make_env, make_train_env
+from sacrl.errors import FolderInUse
 from sacrl.loops.common import Evaluator
 from sacrl.loops.offpolicy.loop import Lane, OffPolicyLoop, Schedule
 from sacrl.loops.offpolicy.seeds import (
@@ -27,7 +28,15 @@ from sacrl.loops.offpolicy.seeds import (
     seed_config,
     seed_factory,
 )
-from sacrl.rundir import EVAL_SEED_OFFSET, eval_render_size, init_from, prepare_run, set_threads
+from sacrl.resuming import record_resume, resume_changes
+from sacrl.rundir import (
+    EVAL_SEED_OFFSET,
+    eval_render_size,
+    held,
+    init_from,
+    prepare_run,
+    set_threads,
+)
 from sacrl.schedules import make_switches, start_config
 
 log = logging.getLogger("sacrl")
@@ -127,9 +136,23 @@ def lane_folders(cfg: DictConfig, run_dir: Path) -> tuple[list[Path], list[DictC
     (run_dir / MARKER).write_text(json.dumps(marker))
     set_threads(cfg.get("threads"))
     configs = [seed_config(cfg, s, first=k == 0) for k, s in enumerate(seeds)]
-    for folder, one in zip(folders, configs, strict=True):
-        run_status.write(folder, "running", total_frames=int(one.total_frames), group=seeds)
     return folders, configs, [SeedStream() for _ in seeds]
+
+
+def hold_seed_folders(folders: list[Path], configs: list[DictConfig], stack: ExitStack) -> None:
+    """A group's seed folders: each held by this process (a lone ``resume=`` of one waits
+    its turn), each config.yaml what the seed now runs (a group resume's changes, recorded
+    in its resumes.jsonl too), each status running."""
+    seeds = [int(one.seed) for one in configs]
+    for folder in folders:  # every lock before any write
+        stack.enter_context(held(folder))
+    for folder, one in zip(folders, configs, strict=True):
+        if (folder / "config.yaml").exists():
+            changes = resume_changes(folder, one)  # the group's resumable changes
+            if changes:
+                frames = (run_status.read(folder) or {}).get("frames")
+                record_resume(folder, one, changes, frames)
+        run_status.write(folder, "running", total_frames=int(one.total_frames), group=seeds)
 
 
 @contextmanager
@@ -141,7 +164,10 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
     k_seeds = len(folders)
     holder: dict = {}  # the stacked group, made with the first seed's lane
     lanes, sinks = [], []
+    locks = ExitStack()
     try:
+        if k_seeds > 1:
+            hold_seed_folders(folders, configs, locks)
         for k, (folder, one, stream) in enumerate(zip(folders, configs, streams, strict=True)):
             with stream.active():  # prepare_run seeds the stream with the seed, as a lone run
                 folder, state, sink = prepare_run(one, folder)
@@ -149,6 +175,8 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
                 factory = seed_factory(one, k, k_seeds, holder)
                 lanes.append(start_lane(one, folder, sink, state, factory, stream))
         yield OffPolicyLoop(lanes, holder["group"])
+    except FolderInUse:
+        raise  # another process runs a seed's folder: its status is that process's
     except BaseException as err:
         for folder in folders if k_seeds > 1 else []:
             run_status.write_failure(folder, err)
@@ -159,3 +187,4 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
             lane.evaluator.close()
         for sink in sinks:
             sink.close()
+        locks.close()
