@@ -85,7 +85,7 @@ class LegacyTD3(TD3, Legacy):
 
 
 class LegacySACV(SACV, Legacy):
-    pass
+    precision: Precision = "fp32"  # sacrl 0.1's SAC-V had no such key (make_sac_v says so)
 
 
 class Constructor(Open):
