@@ -25,9 +25,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 RESULTS = Path(__file__).parent / "results"
-TINY = ["total_frames=600", "init_random_frames=100", "frames_per_batch=50", "batch_size=32",
-        "buffer_size=1000", "log_every=100", "eval_every=150", "eval_episodes=2",
-        "ckpt_every=100", "algo.hidden_sizes=[32,32]", "threads=1", "progress=false"]  # fmt: skip
+TINY = ["total_frames=600", "offpolicy.init_random_frames=100", "offpolicy.frames_per_batch=50",
+        "offpolicy.batch_size=32", "offpolicy.buffer_size=1000", "log_every=100",
+        "eval_every=150", "eval_episodes=2", "ckpt_every=100", "algo.hidden_sizes=[32,32]",
+        "threads=1", "progress=false"]  # fmt: skip
 CASES: list[tuple[str, str, Callable]] = []
 
 
@@ -155,13 +156,13 @@ def new_into_old(tmp: Path) -> tuple[bool, str]:
 
 
 @case(
-    "resume with algo.lr=, seed=, buffer_size= changed",
+    "resume with algo.lr=, seed=, offpolicy.buffer_size= changed",
     "each refused naming the key; status stays done",
 )  # noqa: E501
 def resume_changes(tmp: Path) -> tuple[bool, str]:
     ref = reference(tmp)
     seen = []
-    for override in ("algo.lr=0.01", "seed=5", "buffer_size=500", "algo.gamma=5"):
+    for override in ("algo.lr=0.01", "seed=5", "offpolicy.buffer_size=500", "algo.gamma=5"):
         out = sacrl(f"resume={ref}", override, cwd=tmp)
         status = json.loads((ref / "status.json").read_text())["status"]
         seen.append(
@@ -182,7 +183,8 @@ def resume_extend(tmp: Path) -> tuple[bool, str]:
 
 
 @case(
-    "algo.lr=1e30 (divergence: float32 overflows within a few updates)", "exit 4, status diverged, nan in metrics, no non-finite checkpoint"
+    "algo.lr=1e30 (divergence: float32 overflows within a few updates)",
+    "exit 4, status diverged, nan in metrics, no non-finite checkpoint",
 )  # noqa: E501
 def diverge(tmp: Path) -> tuple[bool, str]:
     run = tmp / "diverge"
@@ -311,8 +313,8 @@ def disk_full(tmp: Path) -> tuple[bool, str]:
         return False, f"not run: mount failed ({mount.stderr.strip()[:80]})"
     try:
         run = mnt / "run"
-        out = sacrl(*TINY, "buffer_size=100000", "total_frames=20000", f"hydra.run.dir={run}",
-                    cwd=tmp)  # fmt: skip
+        out = sacrl(*TINY, "offpolicy.buffer_size=100000", "total_frames=20000",
+                    f"hydra.run.dir={run}", cwd=tmp)  # fmt: skip
         partial = list(run.rglob("*.tmp"))
         ok = out.returncode == 1 and one_line(out) and not partial
         return (
@@ -326,15 +328,16 @@ def disk_full(tmp: Path) -> tuple[bool, str]:
 BAD = ["seed=-1", "algo.hidden_sizes=[0]", "algo.hidden_sizes=[-5]", "algo.hidden_sizes=[64,0]",
        "algo.hidden_sizes=abc", "algo.hidden_sizes=[32.5]", "threads=-1", "threads=abc",
        "eval_episodes=1.5", "algo.learn_alpha=maybe", "algo.target_entropy=abc",
-       "env.kwargs.tolerance=-1", "frames_per_batch=5000", "utd_ratio=0", "algo.lr=-1",
+       "env.kwargs.tolerance=-1", "offpolicy.frames_per_batch=5000", "offpolicy.utd_ratio=0",
+       "algo.lr=-1",
        "env.max_episode_steps=0", "env.max_episode_steps=-1", "threads=0", "progress=maybe",
        "device=cpu:7", "+unknownkey=1", "+algo.lrr=1e-3", "total_frames=1.5",
-       "frames_per_batch=2.5", "device=tpu", "total_frames=1020", "algo.lr=inf",
+       "offpolicy.frames_per_batch=2.5", "device=tpu", "total_frames=1020", "algo.lr=inf",
        "env=stairs env.kwargs.n_steps=0", "algo=td3 algo.policy_delay=1.5",
        "algo=es algo.population=7", "algo=redq seeds_per_process=2",
        "env=ant_3leg env.kwargs.disabled_legs=[5]", "+env.kwargs.tolerence=0.1",
        "logger=wandb +logger.wandb.projct=x", "logger=wandb logger.wandb.mode=on",
-       "eval_every=100000", "batch_size=0", "algo.gamma=1.5"]  # fmt: skip
+       "eval_every=100000", "offpolicy.batch_size=0", "algo.gamma=1.5"]  # fmt: skip
 # Each item: the overrides of one run; the last one's key must be named.
 
 

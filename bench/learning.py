@@ -1,7 +1,7 @@
 """Learning curves on Reacher-v5: sacrl's sac, sac_v, td3 against Stable-Baselines3 SAC/TD3.
 
 Matching settings: 256-256 (TD3 400-300), batch 256, lr 3e-4 (TD3 1e-3), one update after
-every frame (sacrl's ``frames_per_batch=1``, SB3's ``train_freq=1``), the same 1,000
+every frame (sacrl's ``offpolicy.frames_per_batch=1``, SB3's ``train_freq=1``), the same 1,000
 uniform-random warm-up frames, deterministic evaluation every 5,000
 frames over 10 episodes on a separate env. Each (tool, algo, seed) is one subprocess with
 one torch thread; finished curves are kept under bench/results/learning/ and skipped on the
@@ -47,8 +47,8 @@ RUNS = [
 # sacrl's default of 50 frames, then 50 updates (issue 3).
 VARIANTS = {
     "sac_bf16": ["algo=sac", "algo.precision=bf16"],
-    "sac_fpb1": ["algo=sac", "frames_per_batch=1"],
-    "td3_fpb1": ["algo=td3", "frames_per_batch=1"],
+    "sac_fpb1": ["algo=sac", "offpolicy.frames_per_batch=1"],
+    "td3_fpb1": ["algo=td3", "offpolicy.frames_per_batch=1"],
     # Report 000's preset (+experiment=reacher_sac_v) scales rewards by 5 (alpha 1/5 in
     # effect); the plain sac_v row runs the algo's default, reward_scale 1 (alpha 1).
     "sac_v_rs5": ["algo=sac_v", "algo.reward_scale=5"],
@@ -123,8 +123,8 @@ def sacrl_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
         "threads=1",
         "progress=false",
         f"total_frames={frames}",
-        f"init_random_frames={WARMUP}",
-        "batch_size=256",
+        f"offpolicy.init_random_frames={WARMUP}",
+        "offpolicy.batch_size=256",
         f"eval_every={EVERY}",
         f"eval_episodes={EPISODES}",
         "ckpt_every=0",

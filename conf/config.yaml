@@ -12,13 +12,8 @@ seeds_per_process: 1   # K > 1: seeds seed..seed+K-1 trained in this one process
                        # one stacked update for all; each seed writes its own run folder
                        # seed<s>/ inside this run's folder, as a lone run would
 
-# Budgets and the loop, all in env frames.
+# Budgets and periods, in env frames, for every algorithm.
 total_frames: 20000
-init_random_frames: 1000   # uniform random actions before learning starts
-frames_per_batch: 50       # frames collected between rounds of updates
-utd_ratio: 1.0             # gradient updates per env frame
-batch_size: 256
-buffer_size: 1000000
 log_every: 1000            # a row of metrics.csv
 eval_every: 2500           # deterministic evaluation (also a row)
 eval_episodes: 10
@@ -27,7 +22,15 @@ eval_video: false          # also one MP4 of the deterministic policy per evalua
 video_size: [320, 240]     # width, height of those videos
 ckpt_every: 10000          # ckpt/last.pt (also written at the end and on Ctrl-C/SIGTERM)
 
-env_workers: 1             # training env copies: 1 = in this process; N > 1 = a TorchRL
+# The off-policy loop (sac, sac_v, td3 and the TorchRL losses); algo=es has its own keys
+# in algo (conf/algo/es.yaml). In env frames.
+offpolicy:
+  init_random_frames: 1000 # uniform random actions before learning starts
+  frames_per_batch: 50     # frames collected between rounds of updates
+  utd_ratio: 1.0           # gradient updates per env frame
+  batch_size: 256          # replay minibatch
+  buffer_size: 1000000     # replay capacity (transitions)
+  env_workers: 1           # training env copies: 1 = in this process; N > 1 = a TorchRL
                            # ParallelEnv of N worker processes (frames_per_batch % N == 0;
                            # resume then starts new episodes instead of continuing them)
 

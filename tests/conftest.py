@@ -16,10 +16,10 @@ os.environ.setdefault("WANDB_SILENT", "true")
 
 TINY = [
     "total_frames=300",
-    "init_random_frames=100",
-    "frames_per_batch=50",
-    "batch_size=32",
-    "buffer_size=1000",
+    "offpolicy.init_random_frames=100",
+    "offpolicy.frames_per_batch=50",
+    "offpolicy.batch_size=32",
+    "offpolicy.buffer_size=1000",
     "log_every=100",
     "eval_every=150",
     "eval_episodes=2",

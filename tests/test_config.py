@@ -60,8 +60,13 @@ def test_stairs_sac_v_is_report_004s_sac():
     cfg = make_cfg("+experiment=stairs_sac_v", tiny=False)
     es = make_cfg("+experiment=stairs_es", tiny=False)
     assert cfg.algo._target_ == "sacrl.algos.sac_v.SACV" and cfg.env == es.env
-    table_1 = dict(batch_size=128, buffer_size=1_000_000, total_frames=1_000_000, seed=42)
-    assert {k: cfg[k] for k in table_1} == table_1
+    o = cfg.offpolicy
+    assert (o.batch_size, o.buffer_size, cfg.total_frames, cfg.seed) == (
+        128,
+        1_000_000,
+        1_000_000,
+        42,
+    )
     a = cfg.algo
     assert (a.lr, a.hidden_sizes, a.gamma, a.tau) == (3e-4, [256, 256], 0.99, 0.01)
     assert (a.alpha, a.reward_scale) == (1.0, 1.0)  # the named code's value target: Q - log pi

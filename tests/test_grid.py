@@ -110,7 +110,7 @@ def test_a_failed_member_is_recorded_and_the_others_finish(tmp_path):
         "-m",
         *TINY,
         "seed=0",
-        "batch_size=32,0",
+        "offpolicy.batch_size=32,0",
         f"hydra.sweep.dir={tmp_path / 'g'}",
         cwd=tmp_path,
     )
@@ -118,11 +118,11 @@ def test_a_failed_member_is_recorded_and_the_others_finish(tmp_path):
     good, bad = members(tmp_path / "g")
     assert json.loads((good / "status.json").read_text())["status"] == "done"
     failure = json.loads((bad / "status.json").read_text())
-    assert failure["status"] == "failed" and "batch_size=0" in failure["error"]
+    assert failure["status"] == "failed" and "offpolicy.batch_size=0" in failure["error"]
     record = make_report([tmp_path / "g"], tmp_path / "report")
     assert [g["n"] for g in record["groups"]] == [1]
-    assert len(record["left_out"]) == 1 and "batch_size=0" in record["left_out"][0]["why"]
-    assert "batch_size=0" in (tmp_path / "report" / "report.md").read_text()
+    assert len(record["left_out"]) == 1 and "offpolicy.batch_size=0" in record["left_out"][0]["why"]
+    assert "offpolicy.batch_size=0" in (tmp_path / "report" / "report.md").read_text()
 
 
 def test_wandb_grid_leaves_one_offline_run_per_member(tmp_path):

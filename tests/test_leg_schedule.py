@@ -53,7 +53,9 @@ def switch_rows(table: list[dict]) -> tuple[dict, dict]:
     ids=["in-process", "in-process-between-evals", "2-workers"],
 )
 def test_switch_at_frame_reaches_training_and_evaluation_envs(workers, at, tmp_path):
-    cfg = make_cfg("env=ant_3leg", f"env.disable_at.frames={at}", f"env_workers={workers}", *SHORT)
+    cfg = make_cfg(
+        "env=ant_3leg", f"env.disable_at.frames={at}", f"offpolicy.env_workers={workers}", *SHORT
+    )
     with opened_run(cfg, tmp_path) as loop:
         assert_leg1(loop.lanes[0].train_env, disabled=False)
         assert_leg1(loop.lanes[0].evaluator.env, disabled=False)
@@ -93,7 +95,7 @@ def test_switch_by_episodes(tmp_path):
 def test_resume_after_the_switch_keeps_the_leg_disabled(tmp_path):
     """A run stopped after the switch rebuilds its envs with four legs; loading the
     checkpoint disables leg 1 again in both, and the run continues exactly."""
-    common = ["env=ant_3leg", "env.disable_at.frames=100", "frames_per_batch=25", *SHORT]
+    common = ["env=ant_3leg", "env.disable_at.frames=100", "offpolicy.frames_per_batch=25", *SHORT]
     whole, split = tmp_path / "whole", tmp_path / "split"
     train(make_cfg(*common, "total_frames=300"), whole)
     train(make_cfg(*common, "total_frames=175"), split)
@@ -121,8 +123,8 @@ def test_report_001_experiments_run_tiny(experiment, legs, tmp_path):
 @pytest.mark.parametrize(
     "override,key",
     [
-        ("env_workers=3", "frames_per_batch"),
-        ("env_workers=0", "env_workers"),
+        ("offpolicy.env_workers=3", "offpolicy.frames_per_batch"),
+        ("offpolicy.env_workers=0", "offpolicy.env_workers"),
         ("+env.disable_at={frames: 10, episodes: 2}", "env.disable_at"),
         ("env.disable_at.frames=-5", "env.disable_at.frames"),
         ("env.kwargs.disabled_legs=[7]", "env.kwargs.disabled_legs"),

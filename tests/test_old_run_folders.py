@@ -11,12 +11,12 @@ from pathlib import Path
 
 import pytest
 import torch
-from omegaconf import OmegaConf
 
 from sacrl import checkpoint as ckpt
 from sacrl import convert
 from sacrl.evaluate import load_policy
 from sacrl.loops.offpolicy import opened_run
+from sacrl.resuming import resumed_config
 from sacrl.run import train
 from tests.conftest import make_cfg
 from tests.helpers import leaves, rows
@@ -58,9 +58,7 @@ def test_an_old_run_folder_resumes_as_the_old_code_resumes_it(name, tmp_path):
     """Resumed from 100 to 150 frames: the metrics rows and the algorithm's state (networks,
     targets, temperature, Adam's moments) are the old code's, bit for bit."""
     run = unpacked(name, tmp_path / name)
-    cfg = OmegaConf.load(run / "config.yaml")
-    cfg.resume = str(run)  # a resume: the only way into a folder that holds a run
-    cfg.total_frames = 150
+    cfg = resumed_config(run, ["total_frames=150"])  # as `python -m sacrl resume=<run>` does
     assert train(cfg, run)["frames"] == 150
     for sub, want in expected(name).items():
         if sub == "commit":
@@ -91,8 +89,7 @@ def test_an_old_run_folder_loads_in_evaluate(tmp_path):
 
 def test_an_old_torchrl_run_folder_names_its_version_and_the_converter(tmp_path):
     run = unpacked("sac_torchrl", tmp_path / "old")
-    cfg = OmegaConf.load(run / "config.yaml")
-    cfg.resume = str(run)  # a resume: the only way into a folder that holds a run
+    cfg = resumed_config(run, [])  # as `python -m sacrl resume=<run>` does
     with pytest.raises(Exception, match="written by sacrl 0.1") as err:
         train(cfg, run)
     assert "python -m sacrl.convert" in str(err.value)
@@ -103,8 +100,7 @@ def test_the_converter_makes_an_old_torchrl_sac_folder_resume_as_the_old_code(tm
     numbers the old code gives (the same TorchRL loss, optimiser groups and target update)."""
     run = unpacked("sac_torchrl", tmp_path / "old")
     assert convert.main([str(run)]) == 0
-    cfg = OmegaConf.load(run / "config.yaml")
-    cfg.resume = str(run)  # a resume: the only way into a folder that holds a run
+    cfg = resumed_config(run, [])  # as `python -m sacrl resume=<run>` does
     assert cfg.algo._target_.endswith("TorchRLLoss") and (run / "config.yaml.sacrl-0.1").exists()
     cfg.total_frames = 150
     assert train(cfg, run)["frames"] == 150
@@ -122,8 +118,7 @@ def test_the_converter_makes_an_old_torchrl_td3_folder_resume(tmp_path):
     run = unpacked("td3_torchrl", tmp_path / "old")
     old = ckpt.load(run / "ckpt" / ckpt.LAST)["algo"]
     assert convert.main([str(run)]) == 0
-    cfg = OmegaConf.load(run / "config.yaml")
-    cfg.resume = str(run)  # a resume: the only way into a folder that holds a run
+    cfg = resumed_config(run, [])  # as `python -m sacrl resume=<run>` does
     with opened_run(cfg, run) as loop:
         state = loop.group.seed_state(0)
     assert state["updates"] == old["updates"] and "loss_actor" in state["last"]

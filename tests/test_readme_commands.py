@@ -24,7 +24,9 @@ def commands() -> list[tuple[str, list[str]]]:
         match = re.match(r"(\$ )?python -m sacrl (.*)", line)
         if not match or any(word in line for word in NOT_CHECKED):
             continue
-        words = [w for w in shlex.split(match.group(2).split("  #")[0]) if not w.startswith("hydra")]
+        words = [
+            w for w in shlex.split(match.group(2).split("  #")[0]) if not w.startswith("hydra")
+        ]
         found.append((line, words))
     return found
 

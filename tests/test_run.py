@@ -49,7 +49,7 @@ def test_resume_continues_exactly(env, tmp_path):
     The split falls mid-episode (175 frames; Reacher episodes are 50 long), and a row
     logged after the last checkpoint (as a crash would leave it) is dropped on resume.
     """
-    common = [f"env={env}", "frames_per_batch=25"]
+    common = [f"env={env}", "offpolicy.frames_per_batch=25"]
     whole, split = tmp_path / "whole", tmp_path / "split"
     train(make_cfg(*common, "total_frames=350"), whole)
     train(make_cfg(*common, "total_frames=175"), split)

@@ -76,7 +76,7 @@ def test_a_new_run_refuses_an_occupied_folder(tmp_path):
     assert OmegaConf.load(tmp_path / "config.yaml").seed == 0
 
 
-@pytest.mark.parametrize("override", ["algo.lr=0.01", "seed=3", "buffer_size=500"])
+@pytest.mark.parametrize("override", ["algo.lr=0.01", "seed=3", "offpolicy.buffer_size=500"])
 def test_a_resume_refuses_a_change_that_alters_results(tmp_path, override):
     train(make_cfg(), tmp_path)
     key = override.split("=")[0]
@@ -117,8 +117,8 @@ def test_divergence_stops_the_run_as_diverged_and_writes_nan(tmp_path):
 
 
 def test_divergence_exits_with_its_own_code(tmp_path):
-    out = sacrl("total_frames=300", "init_random_frames=100", "algo.lr=1e30",
-                "algo.hidden_sizes=[32,32]", "batch_size=32", "eval_every=0", "threads=1",
+    out = sacrl("total_frames=300", "offpolicy.init_random_frames=100", "algo.lr=1e30",
+                "algo.hidden_sizes=[32,32]", "offpolicy.batch_size=32", "eval_every=0", "threads=1",
                 f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)  # fmt: skip
     assert out.returncode == 4, out.stderr
     assert "diverged" in out.stdout

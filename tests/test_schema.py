@@ -44,10 +44,10 @@ BAD = [
     (["env.kwargs.tolerance=-1"], "env.kwargs.tolerance=-1 is invalid: it must be > 0"),
     (["env=stairs", "env.kwargs.n_steps=0"], "env.kwargs.n_steps=0 is invalid: it must be >= 1"),
     (
-        ["frames_per_batch=5000", "total_frames=1500"],
-        "frames_per_batch=5000 is invalid: larger than the budget",
+        ["offpolicy.frames_per_batch=5000", "total_frames=1500"],
+        "offpolicy.frames_per_batch=5000 is invalid: larger than the budget",
     ),
-    (["utd_ratio=0"], "utd_ratio=0 is invalid: it must be > 0"),
+    (["offpolicy.utd_ratio=0"], "offpolicy.utd_ratio=0 is invalid: it must be > 0"),
     (["algo.lr=inf"], "algo.lr=inf is invalid: it must be a finite number"),
     (
         ["algo=td3", "algo.policy_delay=1.5"],
@@ -60,7 +60,10 @@ BAD = [
     (["device=tpu"], "device='tpu' is invalid: use cpu, cuda, cuda:N or mps"),
     (["+unknownkey=1"], "unknownkey=1 is invalid: unknownkey is not a key of sacrl's config"),
     (["total_frames=1.5"], "total_frames=1.5 is invalid: it must be an integer"),
-    (["frames_per_batch=2.5"], "frames_per_batch=2.5 is invalid: it must be an integer"),
+    (
+        ["offpolicy.frames_per_batch=2.5"],
+        "offpolicy.frames_per_batch=2.5 is invalid: it must be an integer",
+    ),
     (
         ["env=ant_3leg", "env.kwargs.disabled_legs=[5]"],
         "env.kwargs.disabled_legs=[5] is invalid: entry 0",

@@ -95,7 +95,7 @@ def test_each_seed_writes_a_run_folder_like_a_lone_run(tmp_path, algo):
 def test_group_resume_continues_exactly(tmp_path, algo):
     """A group stopped at 210 frames (mid-episode: Reacher episodes are 50 frames long)
     and resumed to 420 equals one group run straight to 420, for every seed."""
-    common = [algo, *GROUP[:1], "frames_per_batch=30", "eval_every=210", "ckpt_every=210"]
+    common = [algo, *GROUP[:1], "offpolicy.frames_per_batch=30", "eval_every=210", "ckpt_every=210"]
     whole, split = tmp_path / "whole", tmp_path / "split"
     train(make_cfg(*common, "total_frames=420"), whole)
     train(make_cfg(*common, "total_frames=210"), split)
@@ -188,7 +188,9 @@ def test_every_seed_of_a_group_can_start_from_init_from(tmp_path):
     lone = tmp_path / "lone"
     train(make_cfg("total_frames=200", "ckpt_every=200", "eval_every=0"), lone)
     start = ckpt.load(lone / "ckpt" / ckpt.LAST)["algo"]
-    cfg = make_cfg(*GROUP, f"init_from={lone}", "total_frames=100", "init_random_frames=100")
+    cfg = make_cfg(
+        *GROUP, f"init_from={lone}", "total_frames=100", "offpolicy.init_random_frames=100"
+    )
     with opened_run(cfg, tmp_path / "g") as loop:
         for k in range(2):
             state = loop.group.seed_state(k)

@@ -16,11 +16,14 @@ BAD = [
     ("algo.critic_lr=-1", "algo.critic_lr=-1"),
     ("algo.gamma=0", "algo.gamma=0"),
     ("algo.gamma=1.5", "algo.gamma=1.5"),
-    ("batch_size=2000", "batch_size=2000"),  # buffer_size is 1000 in the tiny config
+    (
+        "offpolicy.batch_size=2000",
+        "offpolicy.batch_size=2000",
+    ),  # buffer_size is 1000 in the tiny config
     ("total_frames=-5", "total_frames=-5"),
-    ("init_random_frames=-1", "init_random_frames=-1"),
+    ("offpolicy.init_random_frames=-1", "offpolicy.init_random_frames=-1"),
     ("eval_every=-10", "eval_every=-10"),
-    ("init_random_frames=5000", "init_random_frames=5000"),  # budget is 300
+    ("offpolicy.init_random_frames=5000", "offpolicy.init_random_frames=5000"),  # budget is 300
     ("device=tpu", "device='tpu'"),
     ("video_size=[0,240]", "video_size=[0, 240]"),
 ]

@@ -6,8 +6,7 @@
 # 256, sigma 0.1, 40-40 (ReLU hidden, tanh output), lr 0.06, z-score fitness, no mirroring,
 # sigma x0.99 every 20 generations: +experiment=stairs_sac_vs_es sets those.
 # Budget: the top-level total_frames (env frames of the population's rollouts); eval_episodes
-# and ckpt_every (frames) are shared with the off-policy loop; frames_per_batch, utd_ratio,
-# batch_size, buffer_size and init_random_frames do not apply.
+# and ckpt_every (frames) are shared with the off-policy loop; its offpolicy.* keys do not apply.
 _target_: sacrl.algos.es.make_es
 _partial_: true
 loop: evolution          # run.train hands algo=es to the population loop

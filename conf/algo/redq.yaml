@@ -1,7 +1,7 @@
 # REDQ (Chen et al. 2021, arXiv 2101.05982) on TorchRL's REDQLoss, run by the generic adapter
 # (src/sacrl/algos/torchrl_loss.py); sacrl has no native REDQ. An ensemble of 10 Q networks,
 # the target from the min over a random subset of 2, SAC's learned temperature. The paper's
-# update-to-data ratio is 20: set utd_ratio (a loop setting) to match it.
+# update-to-data ratio is 20: set offpolicy.utd_ratio=20 to match it.
 _target_: sacrl.algos.torchrl_loss.TorchRLLoss
 _partial_: true
 hidden_sizes: [256, 256]

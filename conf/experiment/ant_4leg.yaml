@@ -30,9 +30,10 @@ algo:
 # Budgets in frames: episodes end at 1000 steps (Ant's time limit) or earlier when the ant
 # falls over, so N * 1000 frames hold at least N episodes (1350 if none falls).
 total_frames: 1350000       # 1350 episodes
-init_random_frames: 10000   # the SAC papers' 10k random steps before learning
-buffer_size: 100000
-batch_size: 256
+offpolicy:
+  init_random_frames: 10000   # the SAC papers' 10k random steps before learning
+  buffer_size: 100000
+  batch_size: 256
 eval_every: 10000           # every 10 episodes of 1000 frames
 eval_episodes: 10
 ckpt_every: 50000

@@ -10,9 +10,10 @@ defaults:
   - override /env: drake_reach
 
 total_frames: 10000
-init_random_frames: 1000
-batch_size: 100
-buffer_size: 100000
+offpolicy:
+  init_random_frames: 1000
+  batch_size: 100
+  buffer_size: 100000
 eval_every: 2000
 eval_episodes: 20
 

@@ -25,10 +25,11 @@ env:
     tolerance: 0.0001
 
 total_frames: 130000       # the report went to 126k steps; ~30-60 min on a 2-core machine
-init_random_frames: 0      # learning starts once one batch is stored, as in the report
-frames_per_batch: 50       # one episode, then 50 updates (one update per env step)
-utd_ratio: 1.0
-batch_size: 256
-buffer_size: 1000000
+offpolicy:
+  init_random_frames: 0      # learning starts once one batch is stored, as in the report
+  frames_per_batch: 50       # one episode, then 50 updates (one update per env step)
+  utd_ratio: 1.0
+  batch_size: 256
+  buffer_size: 1000000
 eval_every: 5000
 eval_episodes: 10

@@ -17,9 +17,10 @@ algo:
 
 seed: 42
 total_frames: 1000000
-init_random_frames: 10000   # not in the report; the SAC papers' 10k random steps
-buffer_size: 1000000
-batch_size: 128
+offpolicy:
+  init_random_frames: 10000   # not in the report; the SAC papers' 10k random steps
+  buffer_size: 1000000
+  batch_size: 128
 eval_every: 10000
 eval_episodes: 10
 ckpt_every: 50000

@@ -22,6 +22,28 @@ RESUMABLE = ("total_frames", "log_every", "eval_every", "ckpt_every", "logger", 
              "threads", "resume", "init_from")  # fmt: skip
 
 
+# The off-policy loop's keys, which folders written before they moved under ``offpolicy``
+# (sacrl 0.1 and 0.2) have at the top of their config.
+OFFPOLICY_KEYS = ("init_random_frames", "frames_per_batch", "utd_ratio", "batch_size",
+                  "buffer_size", "env_workers")  # fmt: skip
+
+
+def current_layout(cfg: DictConfig) -> DictConfig:
+    """A saved config in today's layout: top-level off-policy keys moved under ``offpolicy``
+    (nothing else of an old folder's config has moved)."""
+    old = [k for k in OFFPOLICY_KEYS if k in cfg]
+    if not old:
+        return cfg
+    moved = OmegaConf.create({k: v for k, v in cfg.items() if k not in OFFPOLICY_KEYS})
+    moved.offpolicy = {k: cfg[k] for k in old}
+    return moved
+
+
+def load_saved(path: Path) -> DictConfig:
+    """A run folder's config file, in today's layout."""
+    return current_layout(OmegaConf.load(path))
+
+
 def occupied(run_dir: Path) -> bool:
     """Whether ``run_dir`` already holds a run (a Hydra job folder with only .hydra/ does not)."""
     return any((run_dir / name).exists() for name in ("config.yaml", "metrics.csv", "ckpt"))
@@ -51,7 +73,7 @@ def resume_changes(run_dir: Path, cfg: DictConfig) -> dict[str, tuple[Any, Any]]
     """The keys ``cfg`` changes against the folder's config.yaml, {key: (old, new)}; a change
     outside ``RESUMABLE`` stops the resume with one line naming the key."""
     saved = saved_config(run_dir)
-    old, new = _flat(OmegaConf.load(saved)), _flat(cfg)
+    old, new = _flat(load_saved(saved)), _flat(cfg)
     changes = {k: (old.get(k), new.get(k)) for k in old.keys() | new.keys()}
     changes = {k: v for k, v in sorted(changes.items()) if v[0] != v[1]}
     for key, (was, now) in changes.items():
@@ -85,6 +107,6 @@ def resumed_config(run_dir: Path, overrides: list[str]) -> DictConfig:
         key = item.split("=", 1)[0]
         if key.startswith(("+", "~")) or key in ("algo", "env", "logger", "experiment"):
             raise ConfigError(f"{item!r}: a resumed run keeps its config groups")
-    cfg = OmegaConf.merge(OmegaConf.load(saved), OmegaConf.from_dotlist(extra))
+    cfg = OmegaConf.merge(load_saved(saved), OmegaConf.from_dotlist(extra))
     cfg.resume = str(run_dir)
     return cfg

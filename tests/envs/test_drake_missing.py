@@ -30,7 +30,12 @@ def test_a_run_without_pydrake_stops_with_one_line_that_works(tmp_path):
     fake.mkdir(parents=True)
     (fake / "__init__.py").write_text("raise ImportError('no pydrake here')\n")
     env = {**os.environ, "PYTHONPATH": str(tmp_path / "fake")}
-    args = ["env=drake_reach", "total_frames=100", "init_random_frames=50", "eval_every=50"]
+    args = [
+        "env=drake_reach",
+        "total_frames=100",
+        "offpolicy.init_random_frames=50",
+        "eval_every=50",
+    ]
     out = subprocess.run(
         [sys.executable, "-m", "sacrl", *args, "progress=false", "threads=1"],
         cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300,

@@ -18,6 +18,7 @@ from omegaconf import OmegaConf
 
 from sacrl import status as run_status
 from sacrl.metrics import read_metrics
+from sacrl.resuming import load_saved
 
 # Top-level keys that differ between the seeds of one experiment, or never change results.
 NOT_GROUPED = ("seed", "resume", "progress", "threads", "logger")
@@ -164,13 +165,19 @@ def _load_yaml(path: Path) -> Any:
     return OmegaConf.to_container(OmegaConf.load(path), resolve=False)
 
 
+def _load_config(path: Path) -> dict:
+    """A run's config in today's layout (older folders' off-policy keys moved under
+    ``offpolicy``), so runs of either age group by the same keys."""
+    return OmegaConf.to_container(load_saved(path), resolve=False)
+
+
 def load_run(path: Path) -> Run:
     hydra_dir = path / ".hydra"
     config_file = path / "config.yaml"
     if not config_file.exists():
         config_file = hydra_dir / "config.yaml"
     try:
-        config = _load_yaml(config_file)
+        config = _load_config(config_file)
     except Exception:  # a config Hydra could not resolve, a torn write
         config = {}
     overrides = None

@@ -48,6 +48,17 @@ LOGGERS: dict[str, type[Strict]] = {
 }
 
 
+class OffPolicy(Strict):
+    """The off-policy loop's settings (``offpolicy.*``), in env frames."""
+
+    init_random_frames: Count
+    frames_per_batch: PositiveInt
+    utd_ratio: Annotated[float, Field(gt=0)]
+    batch_size: PositiveInt
+    buffer_size: PositiveInt
+    env_workers: PositiveInt
+
+
 class Run(Strict):
     algo: dict[str, Any]  # checked by sacrl.schema.algos
     env: Env
@@ -66,13 +77,7 @@ class Run(Strict):
     progress: Literal["auto"] | bool
     resume: str | None
     init_from: str | None
-    # The off-policy loop's (algo=es does not read them):
-    init_random_frames: Count
-    frames_per_batch: PositiveInt
-    utd_ratio: Annotated[float, Field(gt=0)]
-    batch_size: PositiveInt
-    buffer_size: PositiveInt
-    env_workers: PositiveInt
+    offpolicy: OffPolicy  # algo=es does not read it
 
     @field_validator("device")
     @classmethod
@@ -98,28 +103,30 @@ class Run(Strict):
         return self
 
     def _off_policy(self) -> None:
-        total, per_batch = self.total_frames, self.frames_per_batch
-        if self.batch_size > self.buffer_size:
-            raise bad("batch_size", self.batch_size, f"larger than buffer_size={self.buffer_size}")
-        if self.init_random_frames > total:
+        o, total = self.offpolicy, self.total_frames
+        per_batch = o.frames_per_batch
+        if o.batch_size > o.buffer_size:
+            rule = f"larger than offpolicy.buffer_size={o.buffer_size}"
+            raise bad("offpolicy.batch_size", o.batch_size, rule)
+        if o.init_random_frames > total:
             rule = f"larger than the budget total_frames={total}"
-            raise bad("init_random_frames", self.init_random_frames, rule)
+            raise bad("offpolicy.init_random_frames", o.init_random_frames, rule)
         if per_batch > total:
             rule = f"larger than the budget total_frames={total}: the first batch ends the run"
-            raise bad("frames_per_batch", per_batch, rule)
+            raise bad("offpolicy.frames_per_batch", per_batch, rule)
         if total % per_batch:
             below, above = total // per_batch * per_batch, (total // per_batch + 1) * per_batch
             rule = (
-                f"not a multiple of frames_per_batch={per_batch}, so the run would stop at "
-                f"{above}; use {below or above} or {above}"
+                f"not a multiple of offpolicy.frames_per_batch={per_batch}, so the run would "
+                f"stop at {above}; use {below or above} or {above}"
             )
             raise bad("total_frames", total, rule)
-        if per_batch % self.env_workers:
+        if per_batch % o.env_workers:
             rule = (
-                f"not a multiple of env_workers={self.env_workers} "
+                f"not a multiple of offpolicy.env_workers={o.env_workers} "
                 "(each worker steps frames_per_batch / N)"
             )
-            raise bad("frames_per_batch", per_batch, rule)
+            raise bad("offpolicy.frames_per_batch", per_batch, rule)
         if self.eval_every > total:
             rule = (
                 f"longer than the budget total_frames={total}: no evaluation would run "

@@ -45,10 +45,10 @@ log = logging.getLogger("sacrl")
 def make_schedule(cfg: DictConfig) -> Schedule:
     return Schedule(
         total_frames=cfg.total_frames,
-        init_random_frames=cfg.init_random_frames,
-        frames_per_batch=cfg.frames_per_batch,
-        utd_ratio=cfg.utd_ratio,
-        batch_size=cfg.batch_size,
+        init_random_frames=cfg.offpolicy.init_random_frames,
+        frames_per_batch=cfg.offpolicy.frames_per_batch,
+        utd_ratio=cfg.offpolicy.utd_ratio,
+        batch_size=cfg.offpolicy.batch_size,
         log_every=cfg.log_every,
         eval_every=cfg.eval_every,
         ckpt_every=cfg.ckpt_every,
@@ -57,16 +57,18 @@ def make_schedule(cfg: DictConfig) -> Schedule:
 
 
 def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
-    return TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size, device=device))
+    return TensorDictReplayBuffer(
+        storage=LazyTensorStorage(cfg.offpolicy.buffer_size, device=device)
+    )
 
 
 def make_collector(cfg: DictConfig, train_env, policy, device, frames_done: int) -> Collector:
     return Collector(
         train_env,
         policy,
-        frames_per_batch=cfg.frames_per_batch,
+        frames_per_batch=cfg.offpolicy.frames_per_batch,
         total_frames=-1,
-        init_random_frames=max(0, cfg.init_random_frames - frames_done),
+        init_random_frames=max(0, cfg.offpolicy.init_random_frames - frames_done),
         exploration_type=ExplorationType.RANDOM,
         device=device,
         storing_device="cpu",
@@ -82,7 +84,7 @@ def build_lane(
     ``cfg.algo``; a seed group passes its seeds' views)."""
     device = torch.device(cfg.device)
     env_cfg = start_config(cfg.env)  # every leg working until a scheduled switch
-    train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.get("env_workers", 1))
+    train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.offpolicy.env_workers)
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
     eval_env = make_env(env_cfg, seed=eval_seed, device="cpu", render_size=eval_render_size(cfg))
     # Shapes from the unbatched eval env: a ParallelEnv's specs lead with the worker dim.
