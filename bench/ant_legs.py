@@ -39,7 +39,7 @@ def overrides(kind: str, seed: int, frames: int, eval_every: int) -> list[str]:
     common = [
         f"seed={seed}",
         "threads=1",
-        f"init_random_frames={warmup}",
+        f"offpolicy.init_random_frames={warmup}",
         "progress=false",
         f"eval_every={eval_every}",
         "eval_episodes=5",

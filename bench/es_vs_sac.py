@@ -48,7 +48,7 @@ def overrides(algo: str, env: str, seed: int, frames: int) -> list[str]:
         return [
             "+experiment=stairs_sac",
             f"total_frames={frames}",
-            f"init_random_frames={warmup}",
+            f"offpolicy.init_random_frames={warmup}",
             f"eval_every={every}",
             f"ckpt_every={every}",
             *common,
