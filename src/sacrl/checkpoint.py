@@ -27,6 +27,22 @@ class DamagedCheckpoint(ConfigError):
     """A checkpoint that fails its checksum or cannot be read."""
 
 
+class IncompatibleCheckpoint(ConfigError):
+    """A whole checkpoint this installation cannot read: written with other versions of
+    MuJoCo (the env snapshot pickles its ``MjData``, whose format changes between MuJoCo
+    releases) or of torch. Not damage: the previous checkpoint would fail the same way."""
+
+    def __init__(self, path, err: Exception):
+        import mujoco
+
+        super().__init__(
+            f"{path} cannot be read here ({type(err).__name__}: {str(err)[:80]}): it was "
+            f"written with other versions of MuJoCo or torch than these (mujoco "
+            f"{mujoco.__version__}, torch {torch.__version__}); continue it with the versions "
+            "that wrote it (pip install mujoco==<that version>)"
+        )
+
+
 def save_atomic(state: dict, path: str | Path, keep_previous: bool = False) -> None:
     """Write ``state`` to ``path`` with its checksum; with ``keep_previous`` the file it
     replaces stays as ``prev.pt`` beside it (a hard link, so some checkpoint is always
@@ -61,7 +77,8 @@ def load(path: str | Path) -> dict:
         data = path.read_bytes()
     except OSError as err:
         raise DamagedCheckpoint(f"{path} cannot be read: {err.strerror}") from None
-    if data.startswith(MAGIC):
+    verified = data.startswith(MAGIC)
+    if verified:
         head = len(MAGIC) + 65
         digest, data = data[len(MAGIC) : head - 1].decode(errors="replace"), data[head:]
         if hashlib.sha256(data).hexdigest() != digest:
@@ -69,6 +86,8 @@ def load(path: str | Path) -> dict:
     try:
         return torch.load(io.BytesIO(data), map_location="cpu", weights_only=False)
     except Exception as err:  # a truncated or foreign file: pickle, zip or torch errors
+        if verified or "mjModel" in str(err) or "mjData" in str(err):
+            raise IncompatibleCheckpoint(path, err) from None
         raise DamagedCheckpoint(f"{path} is damaged: {type(err).__name__}") from None
 
 
