@@ -89,6 +89,7 @@ def test_a_bad_value_is_one_line_naming_key_value_and_rule(overrides, line):
         ("+env.kwargs.tolerence=0.1", "did you mean env.kwargs.tolerance?"),
         ("+total_frame=100", "did you mean total_frames?"),
         ("+eval_episode=3", "did you mean eval_episodes?"),
+        ("+batch_size=64", "did you mean offpolicy.batch_size?"),  # a key given a level up
     ],
 )
 def test_an_unknown_key_gets_did_you_mean(override, suggestion):
@@ -186,3 +187,14 @@ def test_the_cli_does_not_touch_a_folder_that_holds_a_run(tmp_path):
     out = sacrl(f"hydra.run.dir={run}", "seed=5", cwd=tmp_path)
     assert out.returncode == 2 and "already holds a run" in out.stderr
     assert (run / ".hydra" / "config.yaml").read_text() == "seed: 0\n"  # Hydra did not rewrite it
+
+
+def test_an_off_policy_key_at_its_old_place_names_its_new_one(tmp_path):
+    """The off-policy loop's keys moved under offpolicy.: the old spelling stops with one
+    line that gives the new one (Hydra's own error would say only "not in struct")."""
+    out = sacrl("init_random_frames=500", "seed=1", cwd=tmp_path)
+    assert out.returncode == 2 and list(tmp_path.iterdir()) == []
+    assert out.stderr.strip() == (
+        "sacrl: error: init_random_frames=500 is invalid: the off-policy loop's keys moved "
+        "under offpolicy.; use offpolicy.init_random_frames=500"
+    )

@@ -15,7 +15,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from sacrl.errors import ConfigError, MissingDependency
-from sacrl.resuming import occupied, resume_changes, resumed_config
+from sacrl.resuming import OFFPOLICY_KEYS, occupied, resume_changes, resumed_config
 from sacrl.status import EXIT
 
 
@@ -165,6 +165,23 @@ def _hydra_main(cfg: DictConfig) -> None:
         sys.exit(EXIT[summary["status"]])  # interrupted 3, diverged 4
 
 
+def moved_key(args: list[str]) -> str | None:
+    """The error line for an override of a key that moved under ``offpolicy.`` (Hydra's own
+    error says only that the key is not in the config), else None."""
+    for arg in args:
+        key, sep, value = arg.lstrip("+~").partition("=")
+        if sep and key in OFFPOLICY_KEYS:
+            return (
+                f"{key}={value} is invalid: the off-policy loop's keys moved under "
+                f"offpolicy.; use offpolicy.{key}={value}"
+            )
+    return None
+
+
 def main() -> int:
+    moved = moved_key(sys.argv[1:])
+    if moved is not None:
+        print(f"sacrl: error: {moved}", file=sys.stderr)
+        return EXIT["config"]
     _hydra_main()
     return 0

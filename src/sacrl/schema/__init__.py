@@ -66,7 +66,8 @@ def _line(errors: list[dict], model: type[BaseModel], data: Any, at: tuple) -> s
     field = [*at, *names[: _field_depth(loc)]]
     key = ".".join(map(str, field))
     if error["type"] == "extra_forbidden":
-        return _unknown(key, error["input"], _known_keys(model, names[:-1]))
+        known = _known_keys(model, names[:-1])
+        return _unknown(key, error["input"], known + _one_level_down(model, names[:-1]))
     if error["type"] == "missing":
         return f"{key} is missing: every key needs a value (the defaults are in conf/)"
     value = _value_at(data, loc[: _field_depth(loc)])
@@ -150,6 +151,24 @@ def _known_keys(model: type[BaseModel], path: list[str]) -> list[str]:
     return [f.alias or name for name, f in model.model_fields.items()]
 
 
+def _one_level_down(model: type[BaseModel], path: list[str]) -> list[str]:
+    """The keys of the nodes one level below ``path``, as ``node.key`` (so a key given at the
+    wrong level, ``+batch_size=``, is found under ``offpolicy.``)."""
+    out = []
+    for name in _known_keys(model, path):
+        field = _field(model if not path else _model_at(model, path), name)
+        nested = _model_in(field.annotation) if field is not None else None
+        if nested is not None:
+            out += [f"{name}.{k}" for k in _known_keys(nested, [])]
+    return out
+
+
+def _model_at(model: type[BaseModel], path: list[str]) -> type[BaseModel]:
+    for name in path:
+        model = _model_in(_field(model, name).annotation)
+    return model
+
+
 def _field(model: type[BaseModel], key: str):
     for name, field in model.model_fields.items():
         if key in (name, field.alias):
@@ -169,11 +188,12 @@ def _model_in(annotation: Any) -> type[BaseModel] | None:
 
 def _unknown(key: str, value: Any, known: list[str]) -> str:
     parent, _, name = key.rpartition(".")
-    near = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+    below = [k for k in known if k.endswith("." + name)]  # the same key one level down
+    near = below or difflib.get_close_matches(name, known, n=1, cutoff=0.6)
     line = f"{key}={value!r} is invalid: {key} is not a key of sacrl's config"
     if near:
         return line + f"; did you mean {parent + '.' if parent else ''}{near[0]}?"
     if known:
-        shown = ", ".join(sorted(k for k in known if not k.startswith("_")))
+        shown = ", ".join(sorted(k for k in known if not k.startswith("_") and "." not in k))
         return line + f" (the keys{' of ' + parent if parent else ''}: {shown})"
     return line
