@@ -293,6 +293,8 @@ def main() -> None:
     p.add_argument("--profile", action="store_true", help="the per-frame breakdown instead")
     p.add_argument("--note", default="", help="what else ran on the host")
     p.add_argument("--name", default=None, help="end_to_end, or end_to_end_profile")
+    p.add_argument("--before-repeat", help="a shell command run before each repeat")
+    p.add_argument("--after-repeat", help="a shell command run after each repeat")
     p.add_argument("--log", help="also append every measurement to this JSON-lines file")
     p.add_argument("--from-log", help="no measurements: the results of a --log file")
     p.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
@@ -305,36 +307,60 @@ def main() -> None:
     if args.from_log:  # a run cut short: its results so far
         meta, *records = [json.loads(line) for line in open(args.from_log)]
     else:
-        meta, records = {"host": host(), "commit": commit(), "versions": versions()}, []
+        meta = {"host": host(), "commit": commit(), "versions": versions(), "start": time.time()}
         meta["command"] = "python bench/end_to_end.py " + shlex.join(sys.argv[1:])
-        meta["start"] = time.time()
-        log = open(args.log, "w") if args.log else None
-        if log:
-            print(json.dumps(meta), file=log, flush=True)
-        for r in range(args.repeats):
-            for env in args.envs:
-                for algo in args.algos:
-                    n = r % len(kinds)
-                    for kind in kinds[n:] + kinds[:n]:
-                        res = measure(kind, env, algo, args)
-                        rec = {"repeat": r, "env": env, "algo": algo, "kind": kind, **res}
-                        rec["t"] = time.time()
-                        records.append(rec)
-                        if log:
-                            print(json.dumps(rec), file=log, flush=True)
-                        print(
-                            f"repeat {r} {env} {algo} {kind}: {res['rate']:.1f}/s "
-                            f"({res['process_s']:.1f} s)",
-                            flush=True,
-                        )
+        meta.update(before_repeat=args.before_repeat, after_repeat=args.after_repeat)
+        records = measure_all(kinds, meta, args)
         meta["end"] = time.time()
     meta.setdefault("end", records[-1]["t"] if records else time.time())
     meta["loadavg_end"] = open("/proc/loadavg").read()
     runs = {(e, a): {k: [] for k in kinds} for e in args.envs for a in args.algos}
     for rec in records:
-        runs[rec["env"], rec["algo"]][rec["kind"]].append(rec)
+        if rec["kind"] != "window":
+            runs[rec["env"], rec["algo"]][rec["kind"]].append(rec)
     rows = [summarise(e, a, v) for (e, a), v in runs.items() if all(v.values())]
+    meta["windows"] = [r for r in records if r["kind"] == "window"]
     write(rows, meta, args)
+
+
+def measure_all(kinds: tuple, meta: dict, args) -> list[dict]:
+    """Every measurement, repeat by repeat; each repeat between ``--before-repeat`` and
+    ``--after-repeat`` (e.g. pause what else runs on the host, and let it go on after)."""
+    log = open(args.log, "w") if args.log else None
+    records = []
+
+    def keep(rec: dict) -> None:
+        records.append({**rec, "t": time.time()})
+        if log:
+            print(json.dumps(records[-1]), file=log, flush=True)
+
+    if log:
+        print(json.dumps(meta), file=log, flush=True)
+    for r in range(args.repeats):
+        if args.before_repeat:
+            subprocess.run(args.before_repeat, shell=True, check=True)
+        start = time.time()
+        try:
+            for env in args.envs:
+                for algo in args.algos:
+                    n = r % len(kinds)
+                    for kind in kinds[n:] + kinds[:n]:
+                        res = measure(kind, env, algo, args)
+                        keep({"repeat": r, "env": env, "algo": algo, "kind": kind, **res})
+                        print(f"repeat {r} {env} {algo} {kind}: {res['rate']:.1f}/s "
+                              f"({res['process_s']:.1f} s)", flush=True)  # fmt: skip
+        finally:
+            keep(
+                {
+                    "repeat": r,
+                    "kind": "window",
+                    "start": start,
+                    "minutes": (time.time() - start) / 60,
+                }
+            )
+            if args.after_repeat:
+                subprocess.run(args.after_repeat, shell=True, check=True)
+    return records
 
 
 def write(rows: list[dict], meta: dict, args) -> None:
@@ -357,6 +383,7 @@ def write(rows: list[dict], meta: dict, args) -> None:
         f"process (SB3 too); commit {meta['commit']}; {meta['date']}, "
         f"{meta['minutes']:.1f} min. Beside it: {args.note or 'not recorded'}.",
         "",
+        *windows(meta),
         f"Each cell: median of {counts(rows)} fresh processes, the kinds rotated each repeat. "
         "Batch 256, each algo's default networks (sac 256-256, td3 400-300), one update per "
         f"frame. update-only: {args.updates} timed updates on a random batch "
@@ -368,6 +395,18 @@ def write(rows: list[dict], meta: dict, args) -> None:
     ]
     lines += profile_table(rows, args) if args.profile else rate_table(rows, args)
     write_results(args.name, meta, rows, lines)
+
+
+def windows(meta: dict) -> list[str]:
+    """One line on the windows the repeats ran in, when they ran between hooks."""
+    if not meta.get("windows") or not meta.get("before_repeat"):
+        return []
+    spans = ", ".join(f"{w['minutes']:.1f}" for w in meta["windows"])
+    return [
+        f"Each repeat in its own window, between `{meta['before_repeat']}` and "
+        f"`{meta['after_repeat']}`: windows of {spans} min.",
+        "",
+    ]
 
 
 def counts(rows: list[dict]) -> str:
