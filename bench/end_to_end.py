@@ -22,8 +22,9 @@ instrumented ``sacrl_eval`` run per env and algo and says where a learning-phase
 time goes (``instrument``, ``breakdown_ms``). ``--log`` keeps every measurement as it is
 taken, and ``--from-log`` writes the results of a run that was cut short.
 
-    python bench/end_to_end.py --repeats 3 --note "studies paused"
-    python bench/end_to_end.py --profile --name end_to_end_profile
+    python bench/end_to_end.py --repeats 4 --note "nothing else ran"
+    python bench/end_to_end.py --repeats 4 --before-repeat ./pause.sh --after-repeat ./resume.sh
+    python bench/end_to_end.py --profile --repeats 2     # -> end_to_end_profile.md
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ from _common import write_results
 
 KINDS = ("update", "sacrl", "sacrl_eval", "sb3")
 GYM_ID = {v: k for k, v in tp.SACRL_ENV.items()}  # reacher -> Reacher-v5 (throughput's names)
-EVAL = ["eval_every=2500", "eval_episodes=10"]  # the defaults of conf/config.yaml
+EVAL_EPISODES = 10
+EVAL = ["eval_every=2500", f"eval_episodes={EVAL_EPISODES}"]  # the defaults of conf/config.yaml
 LOG_EVERY = 500  # metrics rows at the warm-up's end and the window's end (both sacrl kinds)
 TARGETS = {"off_over_update": 0.9, "eval_over_update": 0.8, "sacrl_over_sb3": 1.5}
 UPDATE = "update (the algorithm's step)"
@@ -374,7 +376,7 @@ def write(rows: list[dict], meta: dict, args) -> None:
         updates=args.updates,
         repeats=args.repeats,
         note=args.note,
-        date=time.strftime("%Y-%m-%d %H:%M"),
+        date=time.strftime("%Y-%m-%d %H:%M", time.localtime(meta["start"])),
         minutes=(meta["end"] - meta["start"]) / 60,
     )
     h = meta["host"]
@@ -436,6 +438,28 @@ def rate_table(rows: list[dict], args) -> list[str]:
             f"{marks['off_over_update']} | {r['eval_over_update']:.2f}"
             f"{marks['eval_over_update']} | {r['sacrl_over_sb3']:.2f}x{marks['sacrl_over_sb3']} |"
         )
+    lines += [
+        "",
+        "Milliseconds per frame (1 / median rate) and what the loop adds to the update:",
+        "",
+    ]
+    lines += [
+        "| env | algo | update-only | eval off | eval off - update | default eval | "
+        "default eval - update | SB3 |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ms = {k: 1000 / v for k, v in r["median"].items()}
+        lines.append(
+            f"| {r['env']} | {r['algo']} | {ms['update']:.2f} | {ms['sacrl']:.2f} | "
+            f"{ms['sacrl'] - ms['update']:.2f} | {ms['sacrl_eval']:.2f} | "
+            f"{ms['sacrl_eval'] - ms['update']:.2f} | {ms['sb3']:.2f} |"
+        )
+    lines += ["", "Every run, in repeat order (the median's spread):", ""]
+    lines += ["| env | algo | " + " | ".join(KINDS) + " |", "|---|---" + "|---" * len(KINDS) + "|"]
+    for r in rows:
+        cells = [", ".join(f"{x['rate']:.1f}" for x in r["runs"][k]) for k in KINDS]
+        lines.append(f"| {r['env']} | {r['algo']} | " + " | ".join(cells) + " |")
     lines += ["", "Evaluations inside the timed window:", ""]
     for r in rows:
         lengths = ", ".join(f"{x:.0f}" for x in r["eval_length_mean"])
@@ -471,6 +495,14 @@ def profile_table(rows: list[dict], args) -> list[str]:
     out.append(f"| outside the update and evaluation | {' | '.join(f'{x:.3f}' for x in evals)} |")
     ref = " | ".join(f"{1000 / r['median']['update']:.3f}" for r in rows)
     out.append(f"| update-only, 1 / its rate (same window) | {ref} |")
+    per_step = []
+    for r in rows:  # the window's evaluation: eval_episodes episodes of the logged mean length
+        steps = EVAL_EPISODES * statistics.median(
+            x for p in r["runs"]["profile"] for x in p["eval_length_mean"]
+        )
+        per_step.append(r["ms_per_frame"]["evaluation"] * args.frames / steps)
+    cells = " | ".join(f"{x:.3f}" for x in per_step)
+    out.append(f"| evaluation, ms per evaluation step | {cells} |")
     return out
 
 
