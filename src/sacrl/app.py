@@ -15,7 +15,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from sacrl.errors import ConfigError, MissingDependency
-from sacrl.resuming import OFFPOLICY_KEYS, occupied, resume_changes, resumed_config
+from sacrl.resuming import OFFPOLICY_KEYS, refuse_occupied, resume_changes, resumed_config
 from sacrl.status import EXIT
 
 
@@ -82,20 +82,21 @@ def quiet_libraries() -> None:
     logging.getLogger("OpenGL").setLevel(logging.WARNING)
 
 
-def checked_job(config: DictConfig, overrides: list[str]) -> tuple[DictConfig, Path | None]:
-    """The job's config (a resume's: the saved one with ``overrides``) and its folder where it
-    is known before Hydra makes it, validated: a ``ConfigError`` names the bad key. Imports
-    no torch, so it answers in about a second."""
+def check_job(config: DictConfig, overrides: list[str]) -> None:
+    """A single run's config checked against the schema (a resume's: the saved one with
+    ``overrides``, and the resume rules) and its folder against the occupied-folder rule,
+    before Hydra makes the folder; a ``ConfigError`` names the bad key. Imports no torch."""
     from sacrl.schema import validate  # pydantic: a fifth of a second, only when checking
 
     cfg = OmegaConf.masked_copy(config, [k for k in config if k != "hydra"])
-    run_dir = Path(cfg.resume) if cfg.get("resume") else None
-    if run_dir is not None:
+    if cfg.get("resume"):
+        run_dir = Path(cfg.resume)
         cfg = resumed_config(run_dir, overrides)
-    validate(cfg)
-    if run_dir is not None:
+        validate(cfg)
         resume_changes(run_dir, cfg)
-    return cfg, run_dir
+    else:
+        validate(cfg)
+        refuse_occupied(Path(config.hydra.run.dir))
 
 
 class CheckFirst(Callback):
@@ -105,16 +106,8 @@ class CheckFirst(Callback):
     failed job's folder records the error beside the others)."""
 
     def on_run_start(self, config: DictConfig, **kwargs) -> None:
-        overrides = list(config.hydra.overrides.task)
         try:
-            _, run_dir = checked_job(config, overrides)
-            if run_dir is None:
-                target = Path(config.hydra.run.dir)
-                if occupied(target):
-                    raise ConfigError(
-                        f"{target} already holds a run: continue it with resume={target}, "
-                        "or give the new run its own folder (hydra.run.dir=...)"
-                    )
+            check_job(config, list(config.hydra.overrides.task))
         except ConfigError as err:
             print(f"sacrl: error: {err}", file=sys.stderr)
             sys.exit(EXIT["config"])

@@ -49,6 +49,15 @@ def occupied(run_dir: Path) -> bool:
     return any((run_dir / name).exists() for name in ("config.yaml", "metrics.csv", "ckpt"))
 
 
+def refuse_occupied(run_dir: Path) -> None:
+    """A new run aimed at a folder that holds one stops: only ``resume=`` continues a run."""
+    if occupied(run_dir):
+        raise ConfigError(
+            f"{run_dir} already holds a run: continue it with resume={run_dir}, "
+            "or give the new run its own folder (hydra.run.dir=...)"
+        )
+
+
 def _flat(cfg) -> dict[str, Any]:
     container = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
     out: dict[str, Any] = {}

@@ -16,7 +16,7 @@ from omegaconf import DictConfig
 from sacrl import status as run_status
 from sacrl.errors import ConfigError, Diverged, FolderInUse
 from sacrl.loops import evolution, offpolicy
-from sacrl.resuming import occupied, record_resume, resume_changes
+from sacrl.resuming import occupied, record_resume, refuse_occupied, resume_changes
 from sacrl.rundir import held
 from sacrl.schema import validate
 from sacrl.signals import GracefulStop
@@ -56,11 +56,7 @@ def _checked(cfg: DictConfig, run_dir: Path, validated: bool) -> dict | None:
         raise
     if resuming:
         return resume_changes(run_dir, cfg)
-    if occupied(run_dir):
-        raise ConfigError(
-            f"{run_dir} already holds a run: continue it with resume={run_dir}, "
-            "or give the new run its own folder (hydra.run.dir=...)"
-        )
+    refuse_occupied(run_dir)
     return None
 
 

@@ -66,8 +66,7 @@ def _line(errors: list[dict], model: type[BaseModel], data: Any, at: tuple) -> s
     field = [*at, *names[: _field_depth(loc)]]
     key = ".".join(map(str, field))
     if error["type"] == "extra_forbidden":
-        known = _known_keys(model, names[:-1])
-        return _unknown(key, error["input"], known + _one_level_down(model, names[:-1]))
+        return _unknown(key, error["input"], _known_keys(model, names[:-1]))
     if error["type"] == "missing":
         return f"{key} is missing: every key needs a value (the defaults are in conf/)"
     value = _value_at(data, loc[: _field_depth(loc)])
@@ -140,33 +139,26 @@ def _noun(error: dict) -> str:
     return nouns.get(error["type"], _rule(error))
 
 
-def _known_keys(model: type[BaseModel], path: list[str]) -> list[str]:
-    """The keys a model accepts at ``path`` (a nested model's, where the path leads into one)."""
+def _model_at(model: type[BaseModel], path: list[str]) -> type[BaseModel] | None:
+    """The nested model that ``path`` leads into (None where it leads into no model)."""
     for name in path:
         field = _field(model, name)
-        nested = _model_in(field.annotation) if field is not None else None
-        if nested is None:
-            return []
-        model = nested
-    return [f.alias or name for name, f in model.model_fields.items()]
-
-
-def _one_level_down(model: type[BaseModel], path: list[str]) -> list[str]:
-    """The keys of the nodes one level below ``path``, as ``node.key`` (so a key given at the
-    wrong level, ``+batch_size=``, is found under ``offpolicy.``)."""
-    out = []
-    for name in _known_keys(model, path):
-        field = _field(model if not path else _model_at(model, path), name)
-        nested = _model_in(field.annotation) if field is not None else None
-        if nested is not None:
-            out += [f"{name}.{k}" for k in _known_keys(nested, [])]
-    return out
-
-
-def _model_at(model: type[BaseModel], path: list[str]) -> type[BaseModel]:
-    for name in path:
-        model = _model_in(_field(model, name).annotation)
+        model = _model_in(field.annotation) if field is not None else None
+        if model is None:
+            return None
     return model
+
+
+def _keys(model: type[BaseModel] | None) -> list[str]:
+    return [f.alias or name for name, f in model.model_fields.items()] if model else []
+
+
+def _known_keys(model: type[BaseModel], path: list[str]) -> list[str]:
+    """The keys accepted at ``path``, and those one level below it as ``node.key`` (so a key
+    given at the wrong level, ``+batch_size=``, is found under ``offpolicy.``)."""
+    node = _model_at(model, path)
+    below = [f"{name}.{k}" for name in _keys(node) for k in _keys(_model_at(node, [name]))]
+    return _keys(node) + below
 
 
 def _field(model: type[BaseModel], key: str):
