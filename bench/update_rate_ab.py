@@ -81,6 +81,13 @@ def _run(tree: Path, cmd: list[str], extra: dict, threads: str) -> float:
     return json.loads(out.stdout.strip().splitlines()[-1])["updates_per_s"]
 
 
+def order(repeat: int) -> tuple[str, str]:
+    """Which checkout runs first in a pair: old on even repeats, new on odd ones, so that
+    an order effect (the second of two back-to-back processes measured slower or faster)
+    falls on both sides equally."""
+    return ("old", "new") if repeat % 2 == 0 else ("new", "old")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--old", type=Path, required=True)
@@ -95,10 +102,11 @@ def main() -> None:
     start = time.time()
     for repeat in range(args.repeats):
         for env, algo in rows:
-            for side, tree in trees.items():
-                rates[env, algo, side].append(measure(tree, algo, env, args))
+            for side in order(repeat):
+                rates[env, algo, side].append(measure(trees[side], algo, env, args))
             old, new = rates[env, algo, "old"][-1], rates[env, algo, "new"][-1]
-            print(f"{repeat} {env} {algo}: old {old:.1f} new {new:.1f}", flush=True)
+            first = order(repeat)[0]
+            print(f"{repeat} {env} {algo}: old {old:.1f} new {new:.1f} ({first} first)", flush=True)
     window = time.time() - start
     write(args, trees, rows, rates, window)
 
@@ -109,9 +117,13 @@ def write(args, trees, rows, rates, window: float) -> None:
     for env, algo in rows:
         old = statistics.median(rates[env, algo, "old"])
         new = statistics.median(rates[env, algo, "new"])
+        pairs = zip(rates[env, algo, "old"], rates[env, algo, "new"], strict=True)
+        paired = [n / o for o, n in pairs]
         table.append({"env": env, "algo": algo, "old": rates[env, algo, "old"],
                       "new": rates[env, algo, "new"], "median_old": old,
-                      "median_new": new, "ratio": new / old})  # fmt: skip
+                      "median_new": new, "ratio": new / old,
+                      "paired_ratios": paired,
+                      "median_paired_ratio": statistics.median(paired)})  # fmt: skip
     commits = {side: commit(tree) for side, tree in trees.items()}
     clock = (f"wall time, torch threads {args.threads}" if args.clock == "wall"
              else "process CPU time (fastest fifth), torch threads 1")  # fmt: skip
@@ -125,14 +137,17 @@ def write(args, trees, rows, rates, window: float) -> None:
         f"Updates per second at K = 1 (one seed), batch {args.batch}, each algo's default "
         f"networks, {clock}, {args.updates} timed updates after 21 "
         f"untimed, a fresh process per measurement; old and new alternate row by row in one "
-        f"window of {window / 60:.1f} min, {args.repeats} repeats; medians.",
+        f"window of {window / 60:.1f} min, {args.repeats} repeats (old first in even "
+        f"repeats, new first in odd ones); medians, and the median of each repeat's "
+        f"new / old pair.",
         "",
-        "| env | algo | old updates/s | new updates/s | new / old |",
-        "|---|---|---|---|---|",
+        "| env | algo | old updates/s | new updates/s | new / old | median pair ratio |",
+        "|---|---|---|---|---|---|",
     ]
     for r in table:
         lines.append(f"| {r['env']} | {r['algo']} | {r['median_old']:.1f} | "
-                     f"{r['median_new']:.1f} | {r['ratio']:.3f} |")  # fmt: skip
+                     f"{r['median_new']:.1f} | {r['ratio']:.3f} | "
+                     f"{r['median_paired_ratio']:.3f} |")  # fmt: skip
     write_results(args.name, meta, table, lines)
 
 
