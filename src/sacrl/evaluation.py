@@ -9,8 +9,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule
+from torchrl.envs import DoubleToFloat, GymEnv, RewardSum, StepCounter
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 MAX_EPISODE_STEPS = 100_000  # a safety net; episodes end through the env's own time limit
@@ -90,23 +93,75 @@ def evaluate(
     the best episode's, ``eval/<key>_max``).
 
     The env is reseeded with ``seed`` each time, so every evaluation point sees the same
-    start states (lower variance across points, and exact on resume).
+    start states (lower variance across points, and exact on resume). An env built by
+    ``sacrl.envs.make_env`` with a policy of one module on ``observation`` is stepped
+    directly (``direct_episode``: the same numbers as TorchRL's rollout, at a fraction of
+    its cost); any other pair goes through ``env.rollout``.
     """
+    keys = dict(info_keys or {})
     env.set_seed(seed)
+    episode = direct_episode if steps_directly(env, policy) else rollout_episode
     returns, lengths = [], []
-    info = EpisodeInfo(info_keys or {})
+    info = EpisodeInfo(keys)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(episodes):
-            td = env.rollout(MAX_EPISODE_STEPS, policy, break_when_any_done=True)
-            returns.append(td["next", "episode_reward"][-1].sum())
-            lengths.append(td["next", "step_count"][-1].sum())
-            info.add(td)
-    r = torch.stack(returns).double()
+            episode_return, length, steps = episode(env, policy, list(keys))
+            returns.append(episode_return)
+            lengths.append(length)
+            info.add(steps)
+    r = torch.tensor(returns, dtype=torch.float32).double()
     return {
         "eval/return_mean": r.mean().item(),
         "eval/return_std": r.std(unbiased=False).item(),
         "eval/return_min": r.min().item(),
         "eval/return_max": r.max().item(),
-        "eval/length_mean": torch.stack(lengths).double().mean().item(),
+        "eval/length_mean": torch.tensor(lengths, dtype=torch.float64).mean().item(),
         **info.flush("eval", maxima=True),
     }
+
+
+def rollout_episode(env, policy, keys: list[str]) -> tuple[float, int, TensorDictBase]:
+    """One episode through TorchRL: its return (the float32 running sum of ``RewardSum``),
+    its length and its steps (for ``EpisodeInfo``)."""
+    td = env.rollout(MAX_EPISODE_STEPS, policy, break_when_any_done=True)
+    return td["next", "episode_reward"][-1].sum().item(), int(td["next", "step_count"][-1]), td
+
+
+def steps_directly(env, policy) -> bool:
+    """Whether ``direct_episode`` gives this pair's rollout: ``env`` is ``make_env``'s (one
+    gymnasium env under float32 observations, a step counter and a return sum) and
+    ``policy`` one plain module from ``observation`` to ``action``."""
+    base = getattr(env, "base_env", None)
+    transforms = [type(t) for t in getattr(env, "transform", ())]
+    return (
+        isinstance(base, GymEnv)
+        and not base.batch_size
+        and base.wrapper_frame_skip == 1
+        and transforms == [DoubleToFloat, StepCounter, RewardSum]
+        and env.transform[1].max_steps is None
+        and type(policy) is TensorDictModule
+        and list(policy.in_keys) == ["observation"]
+        and list(policy.out_keys) == ["action"]
+    )
+
+
+def direct_episode(env, policy, keys: list[str]) -> tuple[float, int, TensorDictBase]:
+    """``rollout_episode`` on the gymnasium env under ``env``, without TorchRL's per-step
+    tensordicts: the same reset, float32 observations, actions, float32 rewards summed in
+    float32 and step infos read as float32 (``ScalarInfoReader``), so the same numbers."""
+    gym_env, act = env.base_env._env, policy.module
+    obs, _ = gym_env.reset()
+    total, dones, values = np.float32(0.0), [], {k: [] for k in keys}
+    for _ in range(MAX_EPISODE_STEPS):
+        action = act(torch.as_tensor(obs).to(torch.float32))
+        obs, reward, terminated, truncated, step_info = gym_env.step(action.numpy())
+        total = total + np.float32(reward)
+        for key in keys:
+            values[key].append(np.float32(step_info.get(key, 0.0)))
+        done = bool(terminated) or bool(truncated)
+        dones.append(done)
+        if done:
+            break
+    nxt = {key: torch.tensor(np.array(v, dtype=np.float32)) for key, v in values.items()}
+    steps = TensorDict({"next": {"done": torch.tensor(dones), **nxt}}, [len(dones)])
+    return float(total), len(dones), steps

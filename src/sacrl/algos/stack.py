@@ -195,13 +195,14 @@ def _layers(linear, layers, x: torch.Tensor, fp32_out: bool) -> torch.Tensor:
 
 class Member(nn.Module):
     """obs [..., in] -> the output of member ``k`` of ``stack``: seed k's network for its
-    collector (a view: it follows training)."""
+    collector and its evaluation, never for a loss. Its weights are views of the stack's
+    buffer, taken once (they follow training, which updates the buffer in place), and its
+    forward is ``forward``'s for one member: ``nn.Linear``'s kernels on those views."""
 
     def __init__(self, stack: StackedMLP, k: int):
         super().__init__()
         self.stack, self.k = stack, k
+        self.layers = [(w.detach()[k], b.detach()[k].view(b.shape[-1])) for w, b in stack.layers]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        k = self.k
-        layers = [(w[k : k + 1], b[k : k + 1]) for w, b in self.stack.layers]
-        return forward(layers, obs.unsqueeze(0), fp32_out=self.stack.fp32_out)[0]
+        return _layers(F.linear, self.layers, obs, self.stack.fp32_out)

@@ -1,0 +1,64 @@
+"""The evaluation steps make_env's gymnasium env directly instead of through TorchRL's rollout:
+the same numbers, every statistic and info key equal, for every native algorithm's policy on
+every env; other policies still go through the rollout."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from hydra.utils import instantiate
+
+from sacrl import evaluation
+from sacrl.algos import SeedView
+from sacrl.envs import make_env
+from sacrl.evaluation import evaluate, steps_directly
+from tests.conftest import make_cfg
+from tests.helpers import ENVS, OPTIONAL_ENVS
+
+NATIVE = ("sac", "td3", "sac_v")
+
+
+def policy_of(algo: str, env_name: str, *overrides: str):
+    cfg = make_cfg(f"algo={algo}", f"env={env_name}", "env.max_episode_steps=60", *overrides)
+    env = make_env(cfg.env, seed=3)
+    torch.manual_seed(1)
+    agent = instantiate(cfg.algo, _convert_="all")(env, device="cpu")
+    return cfg, env, SeedView(agent, 0).policy  # what the loop's evaluation gets
+
+
+def both_paths(monkeypatch, env, policy, info_keys) -> tuple[dict, dict]:
+    direct = evaluate(env, policy, episodes=3, seed=11, info_keys=info_keys)
+    with monkeypatch.context() as m:
+        m.setattr(evaluation, "steps_directly", lambda env, policy: False)
+        rollout = evaluate(env, policy, episodes=3, seed=11, info_keys=info_keys)
+    return direct, rollout
+
+
+@pytest.mark.parametrize("env_name", ENVS)
+@pytest.mark.parametrize("algo", NATIVE)
+def test_direct_evaluation_equals_torchrl_rollout(monkeypatch, algo, env_name):
+    if env_name in OPTIONAL_ENVS:
+        pytest.importorskip(OPTIONAL_ENVS[env_name])
+    cfg, env, policy = policy_of(algo, env_name)
+    assert steps_directly(env, policy)
+    direct, rollout = both_paths(monkeypatch, env, policy, cfg.env.get("info_keys"))
+    assert direct == rollout  # bit for bit, every key
+    assert set(direct) >= {"eval/return_mean", "eval/return_std", "eval/length_mean"}
+    assert direct["eval/return_std"] > 0  # three different episodes, not one repeated
+
+
+def test_direct_evaluation_with_a_leg_switched_off(monkeypatch):
+    """A leg disabled on the eval env (as a switch does it) acts in both paths alike."""
+    cfg, env, policy = policy_of("sac", "ant_3leg")
+    assert cfg.env.kwargs.disabled_legs  # the 3-leg env: one leg gets no torque
+    direct, rollout = both_paths(monkeypatch, env, policy, None)
+    _, four_legs, same_policy = policy_of("sac", "ant")  # the same weights, on four legs
+    assert direct == rollout
+    assert direct != evaluate(four_legs, same_policy, episodes=3, seed=11)
+
+
+def test_torchrl_policies_go_through_the_rollout():
+    cfg, env, policy = policy_of("torchrl_sac", "reacher")
+    assert not steps_directly(env, policy)  # a ProbabilisticActor: TorchRL's own rollout
+    stats = evaluate(env, policy, episodes=2, seed=0)
+    assert stats["eval/length_mean"] == 60
