@@ -62,3 +62,14 @@ def test_torchrl_policies_go_through_the_rollout():
     assert not steps_directly(env, policy)  # a ProbabilisticActor: TorchRL's own rollout
     stats = evaluate(env, policy, episodes=2, seed=0)
     assert stats["eval/length_mean"] == 60
+
+
+@pytest.mark.parametrize("env_name", ["reacher", "stairs"])
+def test_direct_evaluation_of_the_es_mean_policy(monkeypatch, env_name):
+    """ES evaluates its mean policy with the same Evaluator: the direct path there too."""
+    cfg = make_cfg("algo=es", f"env={env_name}", "env.max_episode_steps=60")
+    env = make_env(cfg.env, seed=3)
+    policy = instantiate(cfg.algo, _convert_="all")(env, device="cpu").policy
+    assert steps_directly(env, policy)
+    direct, rollout = both_paths(monkeypatch, env, policy, cfg.env.get("info_keys"))
+    assert direct == rollout
