@@ -32,8 +32,6 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-import os
-import platform
 import shlex
 import statistics
 import subprocess
@@ -46,7 +44,7 @@ from types import SimpleNamespace
 
 import throughput as tp  # bench/, the script's own folder
 import update_rate as ur
-from _common import write_results
+from _common import host, write_results
 
 KINDS = ("update", "sacrl", "sacrl_eval", "sb3")
 GYM_ID = {v: k for k, v in tp.SACRL_ENV.items()}  # reacher -> Reacher-v5 (throughput's names)
@@ -237,14 +235,6 @@ def breakdown_ms(timers: Timers, clock: dict) -> dict:
 
 
 # -- the benchmark --------------------------------------------------------------------------
-
-
-def host() -> dict:
-    cpu = next(
-        (line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if "model name" in line),
-        platform.processor(),
-    )
-    return {"cpu": cpu, "cores": os.cpu_count(), "loadavg_start": open("/proc/loadavg").read()}
 
 
 def versions() -> dict:

@@ -9,13 +9,12 @@ alternated in one process on the same policy, env and seed. Both give the same n
 from __future__ import annotations
 
 import argparse
-import platform
 import statistics
 import sys
 import time
 
 import torch
-from _common import write_results  # bench/, the script's own folder
+from _common import host, write_results  # bench/, the script's own folder
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
@@ -75,7 +74,7 @@ def main() -> None:
                          "median_direct": direct, "speedup": rollout / direct})  # fmt: skip
             print(f"{env_name} {algo}: {rollout:.3f} ms/step, direct {direct:.3f}", flush=True)
     command = "python bench/eval_rate.py " + " ".join(sys.argv[1:])
-    meta = {"command": command, "host": platform.processor() or platform.machine(),
+    meta = {"command": command, "host": host(),
             "threads": args.threads, "episodes": args.episodes, "repeats": args.repeats,
             "window_s": round(time.time() - start),
             "date": time.strftime("%Y-%m-%d %H:%M")}  # fmt: skip
@@ -84,7 +83,8 @@ def main() -> None:
         f"eval env (seed 7), each algo's default networks at their initial weights, torch "
         f"threads {args.threads}; the two paths alternate within each of {args.repeats} "
         f"repeats (order swapped every repeat) and gave equal statistics every time; medians.",
-        f"Host: {meta['host']}, {meta['date']}, {meta['window_s']} s. {args.note}",
+        f"Host: {meta['host']['cpu']} ({meta['host']['cores']} cores), {meta['date']}, "
+        f"{meta['window_s']} s. {args.note}",
         "",
         "| env | algo | steps per evaluation | TorchRL rollout (ms/step) | direct (ms/step) "
         "| speedup |",
