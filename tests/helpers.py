@@ -106,6 +106,25 @@ def assert_close_rounded(actual, expected, *, steps: int = 1, terms: int = 1, ms
     torch.testing.assert_close(actual, expected, rtol=tol, atol=tol * scale, msg=msg)
 
 
+COUNTS = ("frames", "episodes", "updates")
+
+
+def assert_rows_close(got: list[dict], want: list[dict], *, steps: int, terms: int) -> None:
+    """Two runs' metrics rows (``rows``' strings) that differ only in rounding: the same
+    rows, keys and counters, a value where the other has one, and every number within
+    ``rounding_tol`` of float32 (relative, or absolute on the scale of one)."""
+    assert len(got) == len(want), (len(got), len(want))
+    tol = rounding_tol(torch.float32, steps=steps, terms=terms)["rtol"]
+    for g, w in zip(got, want, strict=True):
+        assert g.keys() == w.keys()
+        for key, value in w.items():
+            if key in COUNTS or not value or not g[key]:
+                assert g[key] == value, (key, g[key], value)
+                continue
+            a, b = float(g[key]), float(value)
+            assert abs(a - b) <= tol * max(abs(b), 1.0), (g["frames"], key, a, b, tol)
+
+
 def is_final_eval(row: Mapping[str, str]) -> bool:
     """The row a run writes at its budget: the final policy's evaluation, no training means."""
     trained = any(v for k, v in row.items() if k.startswith("train/"))

@@ -1,7 +1,13 @@
 """Run folders written by sacrl before its algorithms were written once (commit 77df27d, the
 code the Ant studies train with; ``tests/data/old_runs/make.py`` made them): they resume
-exactly as that code resumes them, serve as ``init_from`` and load in ``sacrl.evaluate``; a
-folder of the retired ``algo.impl=torchrl`` stops with one line naming the converter."""
+as that code resumes them, serve as ``init_from`` and load in ``sacrl.evaluate``; a folder
+of the retired ``algo.impl=torchrl`` stops with one line naming the converter.
+
+"As that code resumes them": bit for bit on the Intel Xeon host that made the fixtures. On
+another CPU (an AMD EPYC host here) MKL's kernels and MuJoCo round differently, so about a
+third of the parameters' entries differ in the last bits after the resume's 125 updates
+(at most 7e-7 of a tensor's scale, measured) and a return by one float32 ulp: the resumed
+numbers are compared within float32 rounding over those updates, the counters exactly."""
 
 from __future__ import annotations
 
@@ -19,7 +25,7 @@ from sacrl.loops.offpolicy import opened_run
 from sacrl.resuming import resumed_config
 from sacrl.run import train
 from tests.conftest import make_cfg
-from tests.helpers import leaves, rows
+from tests.helpers import assert_rows_close, assert_trained_alike, leaves, rows
 
 OLD = Path(__file__).parent / "data" / "old_runs"
 
@@ -37,13 +43,32 @@ def expected(name: str) -> dict:
     return torch.load(gzip.open(OLD / name / "expected.pt.gz"), weights_only=False)
 
 
-def assert_old_rows(folder, want: list[dict]) -> None:
+def assert_old_rows(folder, want: list[dict], steps: int, terms: int) -> None:
     """The old code's rows, but for the final evaluation this code adds at the budget (the
     old code evaluated only on its eval_every schedule)."""
     got = rows(folder)
     assert got[-1]["eval/return_mean"] and not want[-1]["eval/return_mean"]
     final = {k: ("" if k.startswith("eval/") else v) for k, v in got[-1].items()}
-    assert [*got[:-1], final] == want
+    assert_rows_close([*got[:-1], final], want, steps=steps, terms=terms)
+
+
+def assert_resumed_alike(state: dict, want: dict, cfg) -> None:
+    """The resumed algorithm's state against the old code's: integers (counters) equal,
+    every float tensor within the rounding of the resume's updates."""
+    got, want = dict(leaves(state)), dict(leaves(want))
+    assert got.keys() == want.keys()
+    floats = {k for k, v in want.items() if v.is_floating_point()}
+    for key in want.keys() - floats:
+        assert torch.equal(got[key], want[key]), key
+    steps, terms = resume_steps(cfg)
+    pick = lambda d: {k: d[k] for k in sorted(floats)}  # noqa: E731
+    assert_trained_alike(pick(got), pick(want), steps=steps, terms=terms, lr=cfg.algo.lr)
+
+
+def resume_steps(cfg) -> tuple[int, int]:
+    """(updates, terms of a loss's sum) of a fixture's run to 150 frames: one update a frame
+    after the warm-up, over minibatches of ``batch_size``."""
+    return 150 - int(cfg.offpolicy.init_random_frames), int(cfg.offpolicy.batch_size)
 
 
 def assert_same_tensors(got: dict, want: dict) -> None:
@@ -56,7 +81,7 @@ def assert_same_tensors(got: dict, want: dict) -> None:
 @pytest.mark.parametrize("name", ["sac", "td3", "sac_v", "sac_k2"])
 def test_an_old_run_folder_resumes_as_the_old_code_resumes_it(name, tmp_path):
     """Resumed from 100 to 150 frames: the metrics rows and the algorithm's state (networks,
-    targets, temperature, Adam's moments) are the old code's, bit for bit."""
+    targets, temperature, Adam's moments) are the old code's (see the module's note)."""
     run = unpacked(name, tmp_path / name)
     cfg = resumed_config(run, ["total_frames=150"])  # as `python -m sacrl resume=<run>` does
     assert train(cfg, run)["frames"] == 150
@@ -64,8 +89,9 @@ def test_an_old_run_folder_resumes_as_the_old_code_resumes_it(name, tmp_path):
         if sub == "commit":
             continue
         folder = run / sub
-        assert_old_rows(folder, want["rows"])
-        assert_same_tensors(ckpt.load(folder / "ckpt" / ckpt.LAST)["algo"], want["algo"])
+        assert_old_rows(folder, want["rows"], *resume_steps(cfg))
+        state = ckpt.load(folder / "ckpt" / ckpt.LAST)["algo"]
+        assert_resumed_alike(state, want["algo"], cfg)
 
 
 @pytest.mark.parametrize("name", ["sac", "td3", "sac_v"])
@@ -105,9 +131,9 @@ def test_the_converter_makes_an_old_torchrl_sac_folder_resume_as_the_old_code(tm
     cfg.total_frames = 150
     assert train(cfg, run)["frames"] == 150
     want = expected("sac_torchrl")[""]
-    assert_old_rows(run, want["rows"])
+    assert_old_rows(run, want["rows"], *resume_steps(cfg))
     got = ckpt.load(run / "ckpt" / ckpt.LAST)["algo"]
-    assert_same_tensors(got["loss"], want["algo"]["loss"])
+    assert_resumed_alike(got["loss"], want["algo"]["loss"], cfg)
     assert convert.main([str(run)]) == 0  # converted already: nothing to do
 
 
