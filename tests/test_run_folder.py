@@ -18,6 +18,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from sacrl import checkpoint as ckpt
+from sacrl import signals
 from sacrl import status as run_status
 from sacrl.errors import ConfigError, FolderInUse
 from sacrl.resuming import RESUMES
@@ -291,6 +292,18 @@ def test_ctrl_c_while_starting_up_ends_with_one_line(tmp_path):
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 3
     assert "Traceback" not in stderr and len(stderr.strip().splitlines()) <= 2, stderr
+
+
+def test_a_ctrl_c_that_a_library_swallowed_while_starting_stops_the_run(tmp_path, monkeypatch):
+    """Ctrl-C while the imports load raises KeyboardInterrupt inside them; one import caught
+    it once and the run went on to its end (exit 0, seen under load). The request is
+    recorded as well, so the loop stops at its first check, and it is used up."""
+    monkeypatch.setitem(signals._startup, "requested", True)  # what watch_startup records
+    summary = train(make_cfg(), tmp_path)
+    assert summary["status"] == "interrupted" and summary["frames"] == 50  # one batch
+    assert run_status.read(tmp_path)["status"] == "interrupted"
+    assert not signals.stop_requested_at_startup()
+    assert train(make_cfg("resume=" + str(tmp_path)), tmp_path)["status"] == "done"
 
 
 def test_a_full_disk_leaves_no_partial_checkpoint(tmp_path, monkeypatch):

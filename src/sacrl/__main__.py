@@ -7,6 +7,9 @@ import sys
 
 
 def main() -> int:
+    from sacrl.signals import watch_startup  # signal and threading only
+
+    watch_startup()
     try:
         from sacrl.app import main as app_main
 

@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from sacrl.errors import ConfigError, MissingDependency
 from sacrl.resuming import OFFPOLICY_KEYS, refuse_occupied, resume_changes, resumed_config
+from sacrl.signals import stop_requested_at_startup
 from sacrl.status import EXIT
 
 
@@ -125,6 +126,8 @@ def _job(cfg: DictConfig) -> dict:
     quiet_libraries()
     from sacrl import run  # torch, TorchRL, MuJoCo: seconds, after the line above
 
+    if stop_requested_at_startup():
+        raise KeyboardInterrupt  # a library's import swallowed a Ctrl-C: stop, exit 3
     quiet_libraries()  # the loggers exist now
     summary = run.train(cfg, run_dir, validated=not in_grid())  # CheckFirst did
     last = summary["last_eval"]
@@ -138,6 +141,15 @@ def _job(cfg: DictConfig) -> dict:
 
 @hydra.main(config_path=config_dir(), config_name="config", version_base="1.3")
 def _hydra_main(cfg: DictConfig) -> None:
+    try:
+        _checked_job(cfg)
+    except BaseException:
+        if stop_requested_at_startup():  # e.g. an import that a Ctrl-C cut short
+            raise KeyboardInterrupt from None
+        raise
+
+
+def _checked_job(cfg: DictConfig) -> None:
     try:
         summary = _job(cfg)
     except (ConfigError, MissingDependency, ImportError) as err:

@@ -1,11 +1,37 @@
 """Ctrl-C, SIGTERM and SIGHUP (a closed terminal or ssh session) ask the loop to stop at the
 end of its iteration, so it can write a final checkpoint and flush every logger. A second
-Ctrl-C stops at once."""
+Ctrl-C stops at once.
+
+While ``python -m sacrl`` starts up (imports, the run's envs and networks), Ctrl-C stops it
+at once with a KeyboardInterrupt, and is recorded too (``watch_startup``; SIGTERM and
+SIGHUP keep their default, ending the process): a
+KeyboardInterrupt raised inside a library's import can be swallowed there (the run then
+went on to its end, exit 0) or come out as another error (exit 1). The record makes both
+end as an interrupted start (one line, exit 3).
+"""
 
 from __future__ import annotations
 
 import signal
 import threading
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+_startup = {"requested": False}
+
+
+def watch_startup() -> None:
+    """Until the loop's ``GracefulStop`` takes over: Ctrl-C raises KeyboardInterrupt and is
+    recorded (``stop_requested_at_startup``)."""
+
+    def handle(signum, frame):
+        _startup["requested"] = True
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, handle)
+
+
+def stop_requested_at_startup() -> bool:
+    return _startup["requested"]
 
 
 class GracefulStop:
@@ -22,9 +48,13 @@ class GracefulStop:
         self._flag = True
 
     def __enter__(self) -> GracefulStop:
+        """Takes over from ``watch_startup``: a request made while starting up that a library
+        swallowed stops the loop at its first check (and is used up: the next job of a grid
+        starts anew)."""
         if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            for sig in SIGNALS:
                 self._previous[sig] = signal.signal(sig, self._handle)
+        self._flag, _startup["requested"] = self._flag or _startup["requested"], False
         return self
 
     def __exit__(self, *exc) -> None:
