@@ -12,6 +12,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import mujoco
 import pytest
@@ -287,7 +288,12 @@ def test_ctrl_c_while_starting_up_ends_with_one_line(tmp_path):
 
     proc = subprocess.Popen([sys.executable, "-m", "sacrl", *TINY], cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
-    time.sleep(0.5)  # the imports take seconds
+    # Ctrl-C once torch's import has begun (its library is mapped): inside sacrl's imports.
+    # A fixed delay (0.5 s) landed before the interpreter ran at all on a loaded host, where
+    # SIGINT's default action ends the process (-2) before any Python code can answer it.
+    maps, deadline = Path(f"/proc/{proc.pid}/maps"), time.monotonic() + 120
+    while "libtorch" not in maps.read_text() and time.monotonic() < deadline:
+        time.sleep(0.01)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 3
