@@ -17,16 +17,5 @@
 # some step, eval/distance = the final distance.
 defaults:
   - drake_td3
+  - drake_reach_hard
   - _self_
-
-env:
-  name: drake_reach_hard  # what reports call this env setting (the env group is drake_reach)
-  kwargs:
-    terminate_on_success: false
-    workspace_low: [0.3, -0.6, 0.15]
-    workspace_high: [0.6, 0.6, 0.7]
-    min_goal_distance: 0.9
-  info_keys:
-    is_success: max
-    distance: last
-    mean_distance: last

@@ -3,19 +3,12 @@
 # Table I: max_val 0.2 rad (env.kwargs.max_val; the actor spans [-1, 1] and the env scales),
 # 1e4 timesteps, exploration noise 0.1, policy noise 0.2, batch 100, gamma 0.99, tau 5e-3,
 # lr 1e-3; the report's public code: noise clip 0.5, policy delay 2, 400-300, buffer 1e5.
-# Its code also took 1e4 random start steps, its whole budget, so its actor never trained;
-# here the warm-up is 1,000 frames and 9,000 frames learn.
+# Budget and schedule: drake_report_schedule.
 defaults:
+  - drake_report_schedule
   - override /algo: td3
   - override /env: drake_reach
-
-total_frames: 10000
-offpolicy:
-  init_random_frames: 1000
-  batch_size: 100
-  buffer_size: 100000
-eval_every: 2000
-eval_episodes: 20
+  - _self_
 
 algo:
   hidden_sizes: [400, 300]

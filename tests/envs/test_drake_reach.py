@@ -322,6 +322,25 @@ def test_the_report_preset_is_the_hard_task_with_report_002s_td3() -> None:
     assert default.terminate_on_success is True and default.min_goal_distance is None
 
 
+def test_the_report_sac_preset_is_sac_on_the_same_task_budget_and_schedule() -> None:
+    """conf/experiment/drake_reach_report_sac.yaml: learned temperature from 0.05, TD3's
+    400-300 networks, lr, gamma and tau; every other key is drake_reach_report's."""
+    from tests.conftest import make_cfg
+
+    sac = make_cfg("+experiment=drake_reach_report_sac", tiny=False)
+    td3 = make_cfg("+experiment=drake_reach_report", tiny=False)
+    assert sac.algo._target_ == "sacrl.algos.sac.SAC"
+    assert sac.algo.alpha_init == 0.05 and sac.algo.learn_alpha is True
+    for key in ("hidden_sizes", "lr", "gamma", "tau"):
+        assert sac.algo[key] == td3.algo[key], key
+    assert {k: v for k, v in sac.items() if k != "algo"} == {
+        k: v for k, v in td3.items() if k != "algo"
+    }
+    from sacrl.schema import validate
+
+    validate(sac)  # no key of TD3's left in SAC's block
+
+
 def test_the_report_preset_logs_report_002s_metric(tmp_path) -> None:
     from sacrl.metrics import read_metrics
     from sacrl.run import train
