@@ -13,6 +13,9 @@ repeat to the next; the tables quote medians:
   evaluation per 2,500 frames, the default schedule's share. Both sacrl runs stop at the
   window's end (the budget is one batch further, so no evaluation at the budget is run
   outside the window, wasting quiet time).
+- ``sacrl_overlap``: ``sacrl_eval`` with ``eval_overlap=true`` (the evaluation in its own
+  process beside training). An evaluation still out at the window's end is waited for, and
+  that wait counts in the window.
 - ``sb3``: Stable-Baselines3's SAC or TD3 with the same settings, evaluation off, over
   ``--sb3-frames`` learning frames (``throughput.py``'s ``run_sb3``).
 
@@ -46,12 +49,13 @@ import throughput as tp  # bench/, the script's own folder
 import update_rate as ur
 from _common import host, write_results
 
-KINDS = ("update", "sacrl", "sacrl_eval", "sb3")
+KINDS = ("update", "sacrl", "sacrl_eval", "sacrl_overlap", "sb3")
 GYM_ID = {v: k for k, v in tp.SACRL_ENV.items()}  # reacher -> Reacher-v5 (throughput's names)
 EVAL_EPISODES = 10
 EVAL = ["eval_every=2500", f"eval_episodes={EVAL_EPISODES}"]  # the defaults of conf/config.yaml
 LOG_EVERY = 500  # metrics rows at the warm-up's end and the window's end (both sacrl kinds)
-TARGETS = {"off_over_update": 0.9, "eval_over_update": 0.8, "sacrl_over_sb3": 1.5}
+TARGETS = {"off_over_update": 0.9, "eval_over_update": 0.8, "overlap_over_update": 0.8,
+           "sacrl_over_sb3": 1.5}  # fmt: skip
 UPDATE = "update (the algorithm's step)"
 
 
@@ -64,7 +68,9 @@ def nets(algo: str) -> tuple[str, ...]:
 
 def run_settings(kind: str, algo: str, args) -> SimpleNamespace:
     """The namespace ``throughput.measure_one`` / ``update_rate.measure`` read."""
-    extra = [*nets(algo), f"log_every={LOG_EVERY}", *(EVAL if kind == "sacrl_eval" else [])]
+    evaluating = EVAL if kind in ("sacrl_eval", "sacrl_overlap") else []
+    overlap = ["eval_overlap=true"] if kind == "sacrl_overlap" else []
+    extra = [*nets(algo), f"log_every={LOG_EVERY}", *evaluating, *overlap]
     return SimpleNamespace(
         warmup=args.warmup,
         frames=args.frames,
@@ -117,9 +123,23 @@ def run_window(kind: str, env: str, algo: str, args) -> dict:
     with tempfile.TemporaryDirectory() as run_dir:
         with opened_run(cfg, run_dir) as loop:
             clock = instrument(loop, timers, s.warmup, end) if kind == "profile" else {}
-            loop.stop_requested = lambda: loop.counters.frames >= end
+            late = {"s": 0.0}
+
+            def stop() -> bool:  # at the window's end: wait for evaluations still out
+                if loop.counters.frames < end:
+                    return False
+                t0 = time.perf_counter()
+                for lane in loop.lanes:
+                    lane.write_rows(block=True)
+                late["s"] = time.perf_counter() - t0
+                return True
+
+            loop.stop_requested = stop
             loop.run()
         res = tp.learning_phase(read_metrics(Path(run_dir) / "metrics.csv"), s.warmup)
+        if late["s"]:  # the window's frames over its time plus that wait
+            res["waited_s"] = late["s"]
+            res["fps"] = 1 / (1 / res["fps"] + late["s"] / s.frames)
     if kind == "profile":
         res.update(breakdown_ms(timers, clock))
     return res
@@ -268,6 +288,8 @@ def summarise(env: str, algo: str, runs: dict) -> dict:
     row["eval_length_mean"] = [x for r in runs["sacrl_eval"] for x in r["eval_length_mean"]]
     row["off_over_update"] = med["sacrl"] / med["update"]
     row["eval_over_update"] = med["sacrl_eval"] / med["update"]
+    row["overlap_over_update"] = med["sacrl_overlap"] / med["update"]
+    row["overlap_waited_s"] = [r.get("waited_s", 0.0) for r in runs["sacrl_overlap"]]
     row["sacrl_over_sb3"] = med["sacrl"] / med["sb3"]
     return row
 
@@ -415,18 +437,21 @@ def rate_table(rows: list[dict], args) -> list[str]:
         "of learn()), no evaluation.",
         "",
         "| env | algo | update-only (updates/s) | sacrl, eval off (frames/s) | sacrl, default "
-        "eval (frames/s) | SB3, eval off (frames/s) | eval off / update (>= 0.9) | default "
-        "eval / update (>= 0.8) | sacrl / SB3 (>= 1.5) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "eval (frames/s) | sacrl, default eval, eval_overlap (frames/s) | SB3, eval off "
+        "(frames/s) | eval off / update (>= 0.9) | default eval / update (>= 0.8) | eval_overlap "
+        "/ update (>= 0.8) | sacrl / SB3 (>= 1.5) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         m = r["median"]
         marks = {k: "" if r[k] >= t else " (below)" for k, t in TARGETS.items()}
         lines.append(
             f"| {r['env']} | {r['algo']} | {m['update']:.1f} | {m['sacrl']:.1f} | "
-            f"{m['sacrl_eval']:.1f} | {m['sb3']:.1f} | {r['off_over_update']:.2f}"
-            f"{marks['off_over_update']} | {r['eval_over_update']:.2f}"
-            f"{marks['eval_over_update']} | {r['sacrl_over_sb3']:.2f}x{marks['sacrl_over_sb3']} |"
+            f"{m['sacrl_eval']:.1f} | {m['sacrl_overlap']:.1f} | {m['sb3']:.1f} | "
+            f"{r['off_over_update']:.2f}{marks['off_over_update']} | "
+            f"{r['eval_over_update']:.2f}{marks['eval_over_update']} | "
+            f"{r['overlap_over_update']:.2f}{marks['overlap_over_update']} | "
+            f"{r['sacrl_over_sb3']:.2f}x{marks['sacrl_over_sb3']} |"
         )
     lines += [
         "",
@@ -435,15 +460,16 @@ def rate_table(rows: list[dict], args) -> list[str]:
     ]
     lines += [
         "| env | algo | update-only | eval off | eval off - update | default eval | "
-        "default eval - update | SB3 |",
-        "|---|---|---|---|---|---|---|---|",
+        "default eval - update | eval_overlap | eval_overlap - update | SB3 |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         ms = {k: 1000 / v for k, v in r["median"].items()}
         lines.append(
             f"| {r['env']} | {r['algo']} | {ms['update']:.2f} | {ms['sacrl']:.2f} | "
             f"{ms['sacrl'] - ms['update']:.2f} | {ms['sacrl_eval']:.2f} | "
-            f"{ms['sacrl_eval'] - ms['update']:.2f} | {ms['sb3']:.2f} |"
+            f"{ms['sacrl_eval'] - ms['update']:.2f} | {ms['sacrl_overlap']:.2f} | "
+            f"{ms['sacrl_overlap'] - ms['update']:.2f} | {ms['sb3']:.2f} |"
         )
     lines += ["", "Every run, in repeat order (the median's spread):", ""]
     lines += ["| env | algo | " + " | ".join(KINDS) + " |", "|---|---" + "|---" * len(KINDS) + "|"]
@@ -457,7 +483,10 @@ def rate_table(rows: list[dict], args) -> list[str]:
             f"- {r['env']} {r['algo']}: at frame {', '.join(map(str, r['eval_frames']))}; "
             f"mean episode length per run {lengths}; the evaluation's cost per frame "
             f"{1000 / r['median']['sacrl_eval'] - 1000 / r['median']['sacrl']:.2f} ms "
-            "(1 / rate, default eval less eval off)"
+            "(1 / rate, default eval less eval off); with eval_overlap, "
+            f"{1000 / r['median']['sacrl_overlap'] - 1000 / r['median']['sacrl']:.2f} ms, "
+            "waiting at the window's end for evaluations still out "
+            f"{', '.join(f'{w:.2f}' for w in r['overlap_waited_s'])} s per run"
         )
     return lines
 

@@ -16,10 +16,11 @@ from omegaconf import DictConfig, OmegaConf
 from sacrl.errors import ConfigError
 
 RESUMES = "resumes.jsonl"
-# What a resume may change: the budget, the periods, loggers, progress and threads. Anything
+# What a resume may change: the budget, the periods, loggers, progress, threads and where
+# the evaluation runs. Anything
 # else would make the folder's results a mix of two configs.
 RESUMABLE = ("total_frames", "log_every", "eval_every", "ckpt_every", "logger", "progress",
-             "threads", "resume", "init_from")  # fmt: skip
+             "threads", "resume", "init_from", "eval_overlap")  # fmt: skip
 
 
 # The off-policy loop's keys, which folders written before they moved under ``offpolicy``
@@ -28,14 +29,23 @@ OFFPOLICY_KEYS = ("init_random_frames", "frames_per_batch", "utd_ratio", "batch_
                   "buffer_size", "env_workers")  # fmt: skip
 
 
+# Top-level keys added since, with the value that runs as folders written before them ran.
+ADDED = {"eval_overlap": False}
+
+
 def current_layout(cfg: DictConfig) -> DictConfig:
     """A saved config in today's layout: top-level off-policy keys moved under ``offpolicy``
-    (nothing else of an old folder's config has moved)."""
+    (nothing else of an old folder's config has moved), and keys added since filled in
+    (``ADDED``)."""
     old = [k for k in OFFPOLICY_KEYS if k in cfg]
-    if not old:
+    missing = {k: v for k, v in ADDED.items() if k not in cfg}
+    if not old and not missing:
         return cfg
     moved = OmegaConf.create({k: v for k, v in cfg.items() if k not in OFFPOLICY_KEYS})
-    moved.offpolicy = {k: cfg[k] for k in old}
+    if old:
+        moved.offpolicy = {k: cfg[k] for k in old}
+    for key, value in missing.items():
+        moved[key] = value
     return moved
 
 

@@ -58,16 +58,13 @@ class Sink:
                 log.info(msg)
 
     def eval_video(self, env, policy, frames: int) -> None:
-        """With ``eval_video=true``: one deterministic episode of the evaluation env (made
-        with ``eval_render_size``) as ``videos/eval_<frames>.mp4``, also sent to the
-        loggers that take videos (wandb). Evaluation reseeds its env, so this extra
-        episode changes no later evaluation."""
-        if self.video_dir is None:
-            return
-        from sacrl.video import record_rollout
+        """With ``eval_video=true``: ``record_eval_video``, sent to the loggers too."""
+        if self.video_dir is not None:
+            path = record_eval_video(self.video_dir, self.video_seed, env, policy, frames)
+            self.publish_video(path, frames)
 
-        path = self.video_dir / f"eval_{frames:09d}.mp4"
-        path, _, _ = record_rollout(env, policy, self.video_seed, path)
+    def publish_video(self, path: Path, frames: int) -> None:
+        """To the loggers that take videos (wandb)."""
         for logger in self.loggers:
             if hasattr(logger, "log_video"):
                 logger.log_video(path, step=frames)
@@ -80,6 +77,16 @@ class Sink:
         self.metrics.close()
         for logger in self.loggers:
             logger.close()
+
+
+def record_eval_video(video_dir: Path, seed: int, env, policy, frames: int) -> Path:
+    """One deterministic episode of the evaluation env (made with ``eval_render_size``) from
+    ``seed`` as ``videos/eval_<frames>.mp4``. Evaluation reseeds its env, so this extra
+    episode changes no later evaluation."""
+    from sacrl.video import record_rollout
+
+    path, _, _ = record_rollout(env, policy, seed, Path(video_dir) / f"eval_{frames:09d}.mp4")
+    return path
 
 
 def seed_everything(seed: int) -> None:

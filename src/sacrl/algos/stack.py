@@ -201,8 +201,16 @@ class Member(nn.Module):
 
     def __init__(self, stack: StackedMLP, k: int):
         super().__init__()
-        self.stack, self.k = stack, k
+        self.stack, self.k, self.fp32_out = stack, k, stack.fp32_out
         self.layers = [(w.detach()[k], b.detach()[k].view(b.shape[-1])) for w, b in stack.layers]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return _layers(F.linear, self.layers, obs, self.stack.fp32_out)
+        return _layers(F.linear, self.layers, obs, self.fp32_out)
+
+    def __getstate__(self) -> dict:
+        """Pickled (sent to an evaluation process): a copy of this seed's weights as they
+        are now, without the stack of every seed and its gradients."""
+        state = dict(self.__dict__)
+        state["stack"] = None
+        state["layers"] = [(w.clone(), b.clone()) for w, b in self.layers]
+        return state

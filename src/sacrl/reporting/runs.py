@@ -3,7 +3,8 @@
 A run folder is any folder holding ``config.yaml`` (sacrl writes it when a run starts) or
 Hydra's ``.hydra/config.yaml`` (a job that failed before sacrl could write its own).
 Runs are grouped by their whole resolved config except the seed and the settings that do
-not change what is learned (progress bar, thread count, loggers, the resume path).
+not change what is learned (progress bar, thread count, loggers, the resume path, where
+the evaluation runs).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from sacrl.metrics import read_metrics
 from sacrl.resuming import load_saved
 
 # Top-level keys that differ between the seeds of one experiment, or never change results.
-NOT_GROUPED = ("seed", "resume", "progress", "threads", "logger")
+NOT_GROUPED = ("seed", "resume", "progress", "threads", "logger", "eval_overlap")
 RETURN = "eval/return_mean"
 TRAIN_RETURN = "train/episode_return"  # mean of the training episodes since the last row
 EVAL_STATS = {"return_mean", "return_std", "return_min", "return_max", "length_mean"}

@@ -72,6 +72,7 @@ class Run(Strict):
     eval_every: Count
     eval_episodes: PositiveInt
     eval_video: bool
+    eval_overlap: bool
     video_size: Size
     ckpt_every: Count
     progress: Literal["auto"] | bool
@@ -135,6 +136,9 @@ class Run(Strict):
             raise bad("eval_every", self.eval_every, rule)
 
     def _evolution(self, algo: Algo) -> None:
+        if self.eval_overlap:
+            rule = "the evaluation process is the off-policy loop's; algo=es evaluates in its own"
+            raise bad("eval_overlap", True, rule)
         if self.env.switches_legs():
             raise bad(
                 "env.disable_at",

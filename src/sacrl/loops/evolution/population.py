@@ -17,13 +17,9 @@ the backend and the number of workers.
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import multiprocessing as mp
 import os
 import signal
-import threading
-import time
 import traceback
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -34,9 +30,9 @@ import numpy as np
 
 from sacrl.algos.es import Generation, PolicySpec, normalise
 from sacrl.errors import MissingDependency
+from sacrl.loops.common import die_with_parent
 
 _REDUCE = {"max": np.fmax, "min": np.fmin}
-PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 @dataclass
@@ -182,26 +178,6 @@ class InProcess:
 
     def close(self) -> None:
         self.worker.close()
-
-
-def die_with_parent(parent_pid: int) -> None:
-    """End this worker when its parent dies, however it dies (kill -9 included): a forked
-    worker holds both ends of its pipe, so it would wait for work forever. Linux: the kernel
-    sends SIGKILL (prctl PR_SET_PDEATHSIG); elsewhere a thread watches the parent's pid."""
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
-        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL) != 0:
-            raise OSError(ctypes.get_errno(), "prctl")
-    except (OSError, AttributeError):
-        threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
-    if os.getppid() != parent_pid:  # it died before the signal was armed
-        os._exit(1)
-
-
-def _watch_parent(parent_pid: int) -> None:
-    while os.getppid() == parent_pid:
-        time.sleep(1.0)
-    os._exit(1)
 
 
 def _serve(conn, env_cfg, spec, batch_size, parent_pid) -> None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import logging
 from collections.abc import Iterator
-from contextlib import ExitStack, contextmanager
+from contextlib import ExitStack, contextmanager, suppress
 from pathlib import Path
 
 import torch
@@ -19,6 +19,7 @@ from sacrl import status as run_status
 from sacrl.envs import make_env, make_train_env
 from sacrl.errors import FolderInUse
 from sacrl.loops.common import Evaluator
+from sacrl.loops.eval_process import EvalProcess, EvalSpec
 from sacrl.loops.offpolicy.loop import Lane, OffPolicyLoop, Schedule
 from sacrl.loops.offpolicy.seeds import (
     MARKER,
@@ -86,13 +87,21 @@ def build_lane(
     env_cfg = start_config(cfg.env)  # every leg working until a scheduled switch
     train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.offpolicy.env_workers)
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
+    schedule = make_schedule(cfg)
+    if cfg.get("eval_overlap"):
+        spec = EvalSpec(env_cfg, eval_seed, cfg.eval_episodes, schedule.info_keys,
+                        str(run_dir / "ckpt"), eval_render_size(cfg),
+                        sink.video_dir and str(sink.video_dir), sink.video_seed)  # fmt: skip
+        evaluator = EvalProcess(spec, sink)  # starts while this process builds the rest
     eval_env = make_env(env_cfg, seed=eval_seed, device="cpu", render_size=eval_render_size(cfg))
     # Shapes from the unbatched eval env: a ParallelEnv's specs lead with the worker dim.
     algo = (algo_factory or seed_factory(cfg, 0, 1, {}))(eval_env, device=device)
-    schedule = make_schedule(cfg)
-    evaluator = Evaluator(
-        eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys, run_dir / "ckpt", sink
-    )
+    if cfg.get("eval_overlap"):
+        eval_env.close()  # the evaluation process has its own
+    else:
+        evaluator = Evaluator(
+            eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys, run_dir / "ckpt", sink
+        )
     return Lane(
         schedule,
         algo,
@@ -102,7 +111,7 @@ def build_lane(
         evaluator,
         sink,
         run_dir,
-        switches=make_switches(cfg.env, [train_env, eval_env]),
+        switches=make_switches(cfg.env, [train_env, evaluator.env]),
         stream=stream,
     )
 
@@ -120,6 +129,7 @@ def start_lane(cfg, run_dir, sink, state, algo_factory=None, stream=NO_STREAM) -
             log.info("networks from %s", init_from(lane.algo, cfg.init_from))
     except BaseException:
         lane.collector.shutdown()
+        lane.evaluator.close()
         raise
     return lane
 
@@ -185,6 +195,8 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
         raise
     finally:
         for lane in lanes:
+            with suppress(Exception):  # a failed run keeps the rows its evaluations gave
+                lane.write_rows(block=True)
             lane.collector.shutdown()
             lane.evaluator.close()
         for sink in sinks:

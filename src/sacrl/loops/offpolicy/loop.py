@@ -11,14 +11,17 @@ Everything a lane owns is in its ``state_dict``, so a run resumes exactly where 
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import torch
 
 from sacrl import checkpoint as ckpt
 from sacrl import envs
 from sacrl import status as run_status
+from sacrl.errors import Diverged
 from sacrl.evaluation import EpisodeInfo
 from sacrl.loops.common import Counters, check_finite, crossed
 from sacrl.loops.offpolicy.seeds import NO_STREAM
@@ -91,6 +94,7 @@ class Lane:
         self.update_credit = 0.0  # fractional updates owed (utd_ratio * frames)
         self.acc = Accumulator()
         self.info = EpisodeInfo(schedule.info_keys)  # train/<key>: per-episode env infos
+        self.rows: deque[tuple[dict, Any]] = deque()  # (row, its pending evaluation or None)
 
     def store(self, batch) -> None:
         flat = batch.reshape(-1)
@@ -121,37 +125,59 @@ class Lane:
         log = crossed(self.s.log_every, before, after)
         at_budget = log and after >= self.s.total_frames and self.s.eval_every > 0
         do_eval = crossed(self.s.eval_every, before, after) or bool(due) or at_budget
-        row = None
         if do_eval or log:
-            row = self.log_row(do_eval)  # with a switch due: the evaluation right before it
+            self.log_row(do_eval)  # with a switch due: the evaluation right before it
         for switch in due:
             switch.apply()
-            row = self.log_row(evaluate=True)  # right after it, at the same frame count
-        self.sink.progress(after - before, row.get("eval/return_mean") if row else None)
+            self.log_row(evaluate=True)  # right after it, at the same frame count
+        shown = self.write_rows(block=False)
+        self.sink.progress(after - before, shown)
         if crossed(self.s.ckpt_every, before, after):
             self.save(ckpt.LAST)
 
-    def log_row(self, evaluate: bool, train: bool = True) -> dict:
+    def log_row(self, evaluate: bool, train: bool = True) -> None:
         """One row of metrics: counters, training means since the last row (unless
         ``train`` is off: they stay for the next row), switch columns (e.g.
-        ``working_legs``) and, with ``evaluate``, the evaluation."""
+        ``working_legs``) and, with ``evaluate``, the evaluation. It is written once its
+        evaluation is in (``write_rows``): at once in this process, later from an
+        evaluation process (``eval_overlap``)."""
         means = {**self.acc.flush(), **self.info.flush("train")} if train else {}
         row = {**asdict(self.counters), **means}
         for switch in self.switches:
             row.update(switch.columns())
-        if evaluate:
-            row.update(self.evaluator(self.algo, self.counters))
-        self.sink.row(row)  # a non-finite loss is written as nan, then the run stops
-        check_finite(means, self.counters.frames)
-        return row
+        pending = self.evaluator.start(self.algo, self.counters) if evaluate else None
+        self.rows.append((row, pending))
+        try:
+            check_finite(means, self.counters.frames)
+        except Diverged:  # a non-finite loss is written as nan, then the run stops
+            self.write_rows(block=True)
+            raise
+
+    def write_rows(self, block: bool) -> float | None:
+        """Write the queued rows, in order, up to the first whose evaluation is still out
+        (with ``block``: all of them); the last evaluation return written, if any."""
+        shown = None
+        while self.rows:
+            row, pending = self.rows[0]
+            if pending is not None:
+                if not (block or pending.done()):
+                    break
+                row.update(pending.result())
+                shown = row["eval/return_mean"]
+            self.rows.popleft()
+            self.sink.row(row)
+        return shown
 
     def final_eval(self) -> None:
         """At the budget: the final policy's evaluation, unless it was just evaluated; the
         training means stay for the next row, should the run go on."""
         if self.s.eval_every > 0 and self.evaluator.last_frames != self.counters.frames:
             self.log_row(evaluate=True, train=False)
+        self.write_rows(block=True)
 
     def state_dict(self) -> dict:
+        """Taken after every queued row is written (``save``): ``best_return`` is then the
+        best of every evaluation so far."""
         acc = self.acc
         return {
             "algo": self.algo.state_dict(),
@@ -183,6 +209,7 @@ class Lane:
         ckpt.set_rng_state(state["rng"])
 
     def save(self, name: str) -> None:
+        self.write_rows(block=True)  # nothing of what the checkpoint covers is left out
         state = self.state_dict()
         check_finite(state["algo"], self.counters.frames)  # keep the last finite checkpoint
         ckpt.save_atomic(state, self.ckpt_dir / name, keep_previous=name == ckpt.LAST)
