@@ -16,6 +16,8 @@ repeat to the next; the tables quote medians:
 - ``sacrl_overlap``: ``sacrl_eval`` with ``eval_overlap=true`` (the evaluation in its own
   process beside training). An evaluation still out at the window's end is waited for, and
   that wait counts in the window.
+- ``sacrl_lag`` (with ``--kinds``): ``sacrl`` with ``offpolicy.collect_overlap=true``, the
+  next batch collected in a thread while the updates run (acting one batch of updates late).
 - ``sb3``: Stable-Baselines3's SAC or TD3 with the same settings, evaluation off, over
   ``--sb3-frames`` learning frames (``throughput.py``'s ``run_sb3``).
 
@@ -50,6 +52,7 @@ import update_rate as ur
 from _common import host, write_results
 
 KINDS = ("update", "sacrl", "sacrl_eval", "sacrl_overlap", "sb3")
+LAG = "sacrl_lag"  # --kinds only: evaluation off, offpolicy.collect_overlap=true
 GYM_ID = {v: k for k, v in tp.SACRL_ENV.items()}  # reacher -> Reacher-v5 (throughput's names)
 EVAL_EPISODES = 10
 EVAL = ["eval_every=2500", f"eval_episodes={EVAL_EPISODES}"]  # the defaults of conf/config.yaml
@@ -70,6 +73,7 @@ def run_settings(kind: str, algo: str, args) -> SimpleNamespace:
     """The namespace ``throughput.measure_one`` / ``update_rate.measure`` read."""
     evaluating = EVAL if kind in ("sacrl_eval", "sacrl_overlap") else []
     overlap = ["eval_overlap=true"] if kind == "sacrl_overlap" else []
+    overlap += ["offpolicy.collect_overlap=true"] if kind == LAG else []
     extra = [*nets(algo), f"log_every={LOG_EVERY}", *evaluating, *overlap]
     return SimpleNamespace(
         warmup=args.warmup,
@@ -275,6 +279,9 @@ def commit() -> str:
 def summarise(env: str, algo: str, runs: dict) -> dict:
     med = {k: statistics.median(r["rate"] for r in v) for k, v in runs.items()}
     row = {"env": env, "algo": algo, "runs": runs, "median": med}
+    if set(runs) != set(KINDS) and "profile" not in runs:  # --kinds: each against update-only
+        row["over_update"] = {k: v / med["update"] for k, v in med.items() if "update" in med}
+        return row
     if "profile" in runs:
         stages = runs["profile"][0]["ms_per_frame"]
         row["ms_per_frame"] = {
@@ -305,6 +312,7 @@ def main() -> None:
     p.add_argument("--updates", type=int, default=500, help="timed updates of update-only")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--profile", action="store_true", help="the per-frame breakdown instead")
+    p.add_argument("--kinds", nargs="+", choices=[*KINDS, LAG], help="these kinds only")
     p.add_argument("--note", default="", help="what else ran on the host")
     p.add_argument("--name", default=None, help="end_to_end, or end_to_end_profile")
     p.add_argument("--before-repeat", help="a shell command run before each repeat")
@@ -317,7 +325,7 @@ def main() -> None:
         print(json.dumps(run_window(*args.child, args)))
         return
     args.name = args.name or ("end_to_end_profile" if args.profile else "end_to_end")
-    kinds = ("update", "profile") if args.profile else KINDS
+    kinds = ("update", "profile") if args.profile else tuple(args.kinds or KINDS)
     if args.from_log:  # a run cut short: its results so far
         meta, *records = [json.loads(line) for line in open(args.from_log)]
     else:
@@ -407,7 +415,12 @@ def write(rows: list[dict], meta: dict, args) -> None:
         "learning-phase rate, not a marginal rate).",
         "",
     ]
-    lines += profile_table(rows, args) if args.profile else rate_table(rows, args)
+    if args.profile:
+        lines += profile_table(rows, args)
+    elif set(args.kinds or KINDS) != set(KINDS):
+        lines += kinds_table(rows, args.kinds)
+    else:
+        lines += rate_table(rows, args)
     write_results(args.name, meta, rows, lines)
 
 
@@ -489,6 +502,30 @@ def rate_table(rows: list[dict], args) -> list[str]:
             f"{', '.join(f'{w:.2f}' for w in r['overlap_waited_s'])} s per run"
         )
     return lines
+
+
+def kinds_table(rows: list[dict], kinds: list[str]) -> list[str]:
+    """``--kinds``: each kind's median rate and its ratio to update-only."""
+    out = [
+        "| env | algo | "
+        + " | ".join(kinds)
+        + " | "
+        + " | ".join(f"{k} / update" for k in kinds if k != "update")
+        + " |"
+    ]
+    out.append("|---|---" + "|---" * (2 * len(kinds) - ("update" in kinds)) + "|")
+    for r in rows:
+        rates = " | ".join(f"{r['median'][k]:.1f}" for k in kinds)
+        ratios = " | ".join(
+            f"{r['over_update'].get(k, float('nan')):.2f}" for k in kinds if k != "update"
+        )
+        out.append(f"| {r['env']} | {r['algo']} | {rates} | {ratios} |")
+    out += ["", "Every run, in repeat order:", ""]
+    out += ["| env | algo | " + " | ".join(kinds) + " |", "|---|---" + "|---" * len(kinds) + "|"]
+    for r in rows:
+        cells = [", ".join(f"{x['rate']:.1f}" for x in r["runs"][k]) for k in kinds]
+        out.append(f"| {r['env']} | {r['algo']} | " + " | ".join(cells) + " |")
+    return out
 
 
 def profile_table(rows: list[dict], args) -> list[str]:

@@ -35,6 +35,9 @@ offpolicy:
   env_workers: 1           # training env copies: 1 = in this process; N > 1 = a TorchRL
                            # ParallelEnv of N worker processes (frames_per_batch % N == 0;
                            # resume then starts new episodes instead of continuing them)
+  collect_overlap: false    # true: collect the next batch while the updates run, acting with
+                           # the policy of one batch of updates earlier (deterministic, but
+                           # not what false learns; sac, sac_v, td3, one seed a process)
 
 progress: auto             # progress bar: auto (only on a terminal) | true | false
 resume: null               # a run folder to continue: python -m sacrl resume=outputs/...

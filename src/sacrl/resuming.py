@@ -29,8 +29,8 @@ OFFPOLICY_KEYS = ("init_random_frames", "frames_per_batch", "utd_ratio", "batch_
                   "buffer_size", "env_workers")  # fmt: skip
 
 
-# Top-level keys added since, with the value that runs as folders written before them ran.
-ADDED = {"eval_overlap": False}
+# Keys added since, with the value that runs as folders written before them ran.
+ADDED = {"eval_overlap": False, "offpolicy.collect_overlap": False}
 
 
 def current_layout(cfg: DictConfig) -> DictConfig:
@@ -38,15 +38,16 @@ def current_layout(cfg: DictConfig) -> DictConfig:
     (nothing else of an old folder's config has moved), and keys added since filled in
     (``ADDED``)."""
     old = [k for k in OFFPOLICY_KEYS if k in cfg]
-    missing = {k: v for k, v in ADDED.items() if k not in cfg}
-    if not old and not missing:
-        return cfg
-    moved = OmegaConf.create({k: v for k, v in cfg.items() if k not in OFFPOLICY_KEYS})
     if old:
+        moved = OmegaConf.create({k: v for k, v in cfg.items() if k not in OFFPOLICY_KEYS})
         moved.offpolicy = {k: cfg[k] for k in old}
-    for key, value in missing.items():
-        moved[key] = value
-    return moved
+        cfg = moved
+    missing = {k: v for k, v in ADDED.items() if OmegaConf.select(cfg, k) is None}
+    if missing:
+        cfg = cfg.copy()
+        for key, value in missing.items():
+            OmegaConf.update(cfg, key, value, force_add=True)
+    return cfg
 
 
 def load_saved(path: Path) -> DictConfig:

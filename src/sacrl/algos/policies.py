@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from copy import deepcopy
 
 import torch
 import torch.nn.functional as F
@@ -64,10 +65,12 @@ class _SquashedGaussianAct(nn.Module):
         self.register_buffer("low", low)
         self.register_buffer("half_range", (high - low) / 2)
 
+    generator: torch.Generator | None = None  # None: the global RNG (see lagged_copy)
+
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         loc, scale = gaussian_head(self.net(observation))
         if exploration_type() == InteractionType.RANDOM:
-            loc = loc + scale * torch.randn_like(loc)
+            loc = loc + scale * _normal_like(loc, self.generator)
         return self.low + self.half_range * (torch.tanh(loc) + 1)
 
 
@@ -90,10 +93,12 @@ class _TanhExploreAct(nn.Module):
         for name, value in buffers.items():
             self.register_buffer(name, value)
 
+    generator: torch.Generator | None = None  # None: the global RNG (see lagged_copy)
+
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         action = self.mid + self.span * torch.tanh(self.net(observation))
         if exploration_type() == InteractionType.RANDOM:
-            noise = self.noise_std * torch.randn_like(action)
+            noise = self.noise_std * _normal_like(action, self.generator)
             action = (action + noise).clamp(self.low, self.high)
         return action
 
@@ -105,6 +110,40 @@ def tanh_exploration_policy(net: nn.Module, low, high, sigma: float, max_val: fl
     mid, half_range = (high + low) / 2, (high - low) / 2
     act = _TanhExploreAct(net, mid, max_val * half_range, float(sigma) * half_range, low, high)
     return TensorDictModule(act, in_keys=["observation"], out_keys=["action"])
+
+
+def _normal_like(x: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
+    if generator is None:
+        return torch.randn_like(x)
+    return torch.randn(x.shape, generator=generator, dtype=x.dtype, device=x.device)
+
+
+ACTING = (_SquashedGaussianAct, _TanhExploreAct)
+
+
+def lagged_copy(policy: TensorDictModule, generator: torch.Generator) -> TensorDictModule:
+    """A copy of a native acting policy with weights of its own (``sync_weights`` sets them)
+    and exploration noise from ``generator``: a collector can act with it while the
+    original trains, and its draws interleave with no one else's."""
+    if type(policy) is not TensorDictModule or not isinstance(policy.module, ACTING):
+        raise TypeError(f"no lagged copy of {type(policy).__name__}: a native acting policy only")
+    copy = deepcopy(policy)  # a Member copies its seed's weights, without the stack
+    copy.module.generator = generator
+    return copy
+
+
+def acting_weights(policy: TensorDictModule) -> list[torch.Tensor]:
+    """Every tensor an acting policy computes with, in a fixed order (a Member's views too)."""
+    tensors = [*policy.parameters(), *policy.buffers()]
+    for module in policy.modules():
+        tensors += [t for pair in getattr(module, "layers", ()) for t in pair]
+    return tensors
+
+
+@torch.no_grad()
+def sync_weights(dst: TensorDictModule, src: TensorDictModule) -> None:
+    for a, b in zip(acting_weights(dst), acting_weights(src), strict=True):
+        a.copy_(b)
 
 
 # -- TorchRL actors, for the losses of torchrl_loss.py ---------------------------------------

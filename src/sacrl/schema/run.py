@@ -57,6 +57,7 @@ class OffPolicy(Strict):
     batch_size: PositiveInt
     buffer_size: PositiveInt
     env_workers: PositiveInt
+    collect_overlap: bool
 
 
 class Run(Strict):
@@ -93,7 +94,7 @@ class Run(Strict):
         if isinstance(algo, ES) or (algo.model_extra or {}).get("loop") == "evolution":
             self._evolution(algo)
         else:
-            self._off_policy()
+            self._off_policy(algo)
         if self.seeds_per_process > 1 and not algo.many_seeds:
             rule = (
                 f"this run's algo ({algo.target}) trains one seed a process; several seeds in "
@@ -103,8 +104,17 @@ class Run(Strict):
             raise bad("seeds_per_process", self.seeds_per_process, rule)
         return self
 
-    def _off_policy(self) -> None:
+    def _off_policy(self, algo: Algo) -> None:
         o, total = self.offpolicy, self.total_frames
+        if o.collect_overlap and self.seeds_per_process > 1:
+            rule = "the lagged collector is for one seed a process (seeds_per_process=1)"
+            raise bad("offpolicy.collect_overlap", True, rule)
+        if o.collect_overlap and not algo.many_seeds:
+            rule = (
+                f"the lagged collector needs a native acting policy with its own noise "
+                f"(algo=sac, sac_v, td3), not {algo.target}'s"
+            )
+            raise bad("offpolicy.collect_overlap", True, rule)
         per_batch = o.frames_per_batch
         if o.batch_size > o.buffer_size:
             rule = f"larger than offpolicy.buffer_size={o.buffer_size}"

@@ -16,6 +16,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType
 
 from sacrl import status as run_status
+from sacrl.algos.policies import lagged_copy
 from sacrl.envs import make_env, make_train_env
 from sacrl.errors import FolderInUse
 from sacrl.loops.common import Evaluator
@@ -41,6 +42,7 @@ from sacrl.rundir import (
 from sacrl.schedules import make_switches, start_config
 
 log = logging.getLogger("sacrl")
+COLLECT_SEED_OFFSET = 20_000  # collect_overlap: the collector's noise generator's seed - seed
 
 
 def make_schedule(cfg: DictConfig) -> Schedule:
@@ -102,10 +104,14 @@ def build_lane(
         evaluator = Evaluator(
             eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys, run_dir / "ckpt", sink
         )
+    acting = None
+    if cfg.offpolicy.get("collect_overlap"):  # its own weights and noise: see run_lagged
+        noise = torch.Generator(device=device).manual_seed(cfg.seed + COLLECT_SEED_OFFSET)
+        acting = lagged_copy(algo.policy, noise)
     return Lane(
         schedule,
         algo,
-        make_collector(cfg, train_env, algo.policy, device, frames_done),
+        make_collector(cfg, train_env, acting or algo.policy, device, frames_done),
         make_buffer(cfg, "cpu"),
         train_env,
         evaluator,
@@ -113,6 +119,7 @@ def build_lane(
         run_dir,
         switches=make_switches(cfg.env, [train_env, evaluator.env]),
         stream=stream,
+        acting=acting,
     )
 
 

@@ -12,15 +12,18 @@ from __future__ import annotations
 
 import time
 from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from sacrl import checkpoint as ckpt
 from sacrl import envs
 from sacrl import status as run_status
+from sacrl.algos.policies import acting_weights, sync_weights
 from sacrl.errors import Diverged
 from sacrl.evaluation import EpisodeInfo
 from sacrl.loops.common import Counters, check_finite, crossed
@@ -84,8 +87,12 @@ class Lane:
     """One seed of the loop: collect and store, its updates' bookkeeping, its hooks."""
 
     def __init__(self, schedule, algo, collector, buffer, train_env, evaluator, sink, run_dir,
-                 switches=(), stream=NO_STREAM):  # fmt: skip
+                 switches=(), stream=NO_STREAM, acting=None):  # fmt: skip
         self.s, self.algo, self.collector, self.buffer = schedule, algo, collector, buffer
+        # offpolicy.collect_overlap: the collector's own copy of the policy (lagged_copy),
+        # set to the trained one right before each round of updates; and a batch collected
+        # ahead that a stop left unstored (it is saved, and stored first on resume).
+        self.acting, self.pending = acting, None
         self.train_env, self.evaluator, self.sink = train_env, evaluator, sink
         self.run_dir, self.ckpt_dir = Path(run_dir), Path(run_dir) / "ckpt"
         self.switches = list(switches)  # EnvSwitch hooks (schedules.py)
@@ -103,6 +110,23 @@ class Lane:
         self.info.add(batch)
         self.counters.frames += flat.numel()
         self.counters.episodes += int(flat["next", "done"].sum())
+
+    def sync_acting(self) -> None:
+        """The policy the next batch acts with: the trained one as it is now, before the
+        updates this batch earns (so a batch acts with weights one batch of updates old)."""
+        if self.acting is not None:
+            sync_weights(self.acting, self.algo.policy)
+
+    def may_collect_ahead(self, before: int) -> bool:
+        """Whether the next batch may be collected while this one's updates and hooks run:
+        it acts with the policy (not the global RNG's random warm-up), and the hooks neither
+        switch the training env nor checkpoint it."""
+        after, episodes = self.counters.frames, self.counters.episodes
+        return (
+            after >= self.s.init_random_frames
+            and not any(sw.due(after, episodes) for sw in self.switches)
+            and not crossed(self.s.ckpt_every, before, after)
+        )
 
     def updates_due(self) -> int:
         """How many gradient updates the frames collected so far have earned now."""
@@ -190,7 +214,26 @@ class Lane:
             "switches": [sw.state_dict() for sw in self.switches],
             "info": self.info.state_dict(),
             "rng": ckpt.rng_state(),
+            **self.acting_state(),
         }
+
+    def acting_state(self) -> dict:
+        if self.acting is None:
+            return {}
+        weights = [t.clone() for t in acting_weights(self.acting)]
+        generator = self.acting.module.generator
+        return {"acting": {"weights": weights, "rng": generator.get_state()},
+                "pending": self.pending}  # fmt: skip
+
+    def load_acting_state(self, state: dict) -> None:
+        if self.acting is None:
+            return
+        with torch.no_grad():
+            for mine, saved in zip(acting_weights(self.acting), state["acting"]["weights"],
+                                   strict=True):  # fmt: skip
+                mine.copy_(saved)
+        self.acting.module.generator.set_state(state["acting"]["rng"])
+        self.pending = state["pending"]
 
     def load_state_dict(self, state: dict) -> None:
         self.algo.load_state_dict(state["algo"])
@@ -207,12 +250,20 @@ class Lane:
         if "info" in state:
             self.info.load_state_dict(state["info"], open_episodes=restored)
         ckpt.set_rng_state(state["rng"])
+        self.load_acting_state(state)
 
     def save(self, name: str) -> None:
         self.write_rows(block=True)  # nothing of what the checkpoint covers is left out
         state = self.state_dict()
         check_finite(state["algo"], self.counters.frames)  # keep the last finite checkpoint
         ckpt.save_atomic(state, self.ckpt_dir / name, keep_previous=name == ckpt.LAST)
+
+
+def _collect(source):
+    """The collector's next batch, in the collecting thread: its exploration mode is that
+    thread's own, so an evaluation in the loop's thread stays deterministic meanwhile."""
+    with set_exploration_type(ExplorationType.RANDOM, thread_local=True):
+        return next(source)
 
 
 class OffPolicyLoop:
@@ -239,6 +290,8 @@ class OffPolicyLoop:
             return "done"
         start = time.perf_counter() - self.counters.wall_s
         sources = [iter(lane.collector) for lane in self.lanes]
+        if self.lanes[0].acting is not None:  # collect_overlap: one seed (the schema's rule)
+            return self.run_lagged(sources[0], start, total)
         while True:
             before = [lane.counters.frames for lane in self.lanes]
             for lane, source in zip(self.lanes, sources, strict=True):
@@ -254,6 +307,42 @@ class OffPolicyLoop:
                 return self.finish("done")
             if self.stop_requested():
                 return self.finish("interrupted")
+
+    def run_lagged(self, source, start: float, total: int) -> str:
+        """``run`` with ``offpolicy.collect_overlap`` (K = 1): each batch acts with the policy
+        as it was before the previous batch's updates (``Lane.sync_acting``), and draws its
+        noise from the collector's own generator. So the next batch can be collected in a
+        thread while this one's updates run, whenever ``may_collect_ahead`` allows; where it
+        does not, it is collected after the hooks, to the same numbers."""
+        lane = self.lanes[0]
+        batch, lane.pending = lane.pending if lane.pending is not None else next(source), None
+        with ThreadPoolExecutor(1, thread_name_prefix="sacrl-collect") as pool:
+            while True:
+                before = lane.counters.frames
+                lane.store(batch)
+                lane.sync_acting()
+                ahead = (
+                    lane.may_collect_ahead(before)
+                    and lane.counters.frames < total
+                    and not self.stop_requested()
+                )
+                future = pool.submit(_collect, source) if ahead else None
+                try:
+                    self.learn()
+                    lane.counters.wall_s = time.perf_counter() - start
+                    lane.hooks(before)
+                except BaseException:
+                    if future is not None:
+                        future.cancel() or future.exception()  # let the thread finish first
+                    raise
+                batch = future.result() if future is not None else None
+                if lane.counters.frames >= total:
+                    return self.finish("done")
+                if self.stop_requested():
+                    lane.pending = batch  # collected, not stored: the checkpoint keeps it
+                    return self.finish("interrupted")
+                if batch is None:
+                    batch = next(source)
 
     def learn(self) -> None:
         """The updates the frames have earned: each seed's batches and noise drawn in its
