@@ -9,6 +9,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
@@ -148,6 +149,38 @@ def sacrl(*args: str, cwd: Path, env: dict | None = None, **kw) -> subprocess.Co
         env={**os.environ, **(env or {})},
         **kw,
     )
+
+
+def sacrl_until_checkpoint(args: list[str], run_dir: Path, cwd: Path, frames: int = 300):
+    """``python -m sacrl *args`` in the background, returned still running once its
+    ``ckpt/last.pt`` holds at least ``frames`` (a test then kills it)."""
+    proc = subprocess.Popen([sys.executable, "-m", "sacrl", *args], cwd=cwd,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline, seen = time.monotonic() + 240, 0
+    while seen < frames and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+        if (run_dir / "ckpt" / ckpt.LAST).exists():
+            seen = ckpt.load(run_dir / "ckpt" / ckpt.LAST)["counters"]["frames"]
+    if seen < frames:
+        proc.kill()
+        proc.wait()
+        raise AssertionError(f"the run did not reach a checkpoint at {frames} frames")
+    return proc
+
+
+def assert_resumes_as_uninterrupted(run_dir: Path, whole_cfg, whole_dir: Path, cwd: Path) -> None:
+    """Resume a killed ``run_dir`` to ``whole_cfg``'s budget: the same rows (those a kill left
+    after the checkpoint are redone) and parameters as ``whole_cfg`` run without a stop."""
+    from sacrl.run import train
+
+    total = int(whole_cfg.total_frames)
+    assert ckpt.load(run_dir / "ckpt" / ckpt.LAST)["counters"]["frames"] < total
+    done = sacrl(f"resume={run_dir}", f"total_frames={total}", cwd=cwd)
+    assert done.returncode == 0, done.stderr
+    train(whole_cfg, whole_dir)
+    assert rows(run_dir) == rows(whole_dir)
+    a, b = algo_state(run_dir), algo_state(whole_dir)
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
 
 
 class RecordingLogger:

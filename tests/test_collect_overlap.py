@@ -7,10 +7,7 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
-import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -26,7 +23,12 @@ from sacrl.loops.offpolicy import opened_run
 from sacrl.run import train
 from sacrl.schema import validate
 from tests.conftest import TINY, make_cfg
-from tests.helpers import algo_state, rows, sacrl
+from tests.helpers import (
+    algo_state,
+    assert_resumes_as_uninterrupted,
+    rows,
+    sacrl_until_checkpoint,
+)
 
 LAG = ["offpolicy.collect_overlap=true", "ckpt_every=0", "eval_every=100"]
 
@@ -102,38 +104,14 @@ def test_a_stop_with_a_batch_collected_ahead_resumes_exactly(tmp_path):
     assert same_params(split, whole)
 
 
-def alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except FileNotFoundError:
-        return False
-
-
 def test_a_lagged_run_killed_with_kill_9_resumes_exactly(tmp_path):
     run, whole = tmp_path / "run", tmp_path / "whole"
     common = ["offpolicy.collect_overlap=true", "eval_every=100"]
     args = [*TINY, *common, "total_frames=30000", f"hydra.run.dir={run}"]
-    proc = subprocess.Popen([sys.executable, "-m", "sacrl", *args], cwd=tmp_path,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
-    try:
-        deadline, frames = time.monotonic() + 240, 0
-        while frames < 300 and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.05)
-            if (run / "ckpt" / ckpt.LAST).exists():
-                frames = ckpt.load(run / "ckpt" / ckpt.LAST)["counters"]["frames"]
-        assert frames >= 300, "the run did not reach its second checkpoint"
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    killed_at = ckpt.load(run / "ckpt" / ckpt.LAST)["counters"]["frames"]
-    assert killed_at < 900
-    done = sacrl(f"resume={run}", "total_frames=900", cwd=tmp_path)
-    assert done.returncode == 0, done.stderr
-    train(make_cfg(*common, "total_frames=900"), whole)
-    assert rows(run) == rows(whole)
-    assert same_params(run, whole)
+    proc = sacrl_until_checkpoint(args, run, tmp_path)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert_resumes_as_uninterrupted(run, make_cfg(*common, "total_frames=900"), whole, tmp_path)
 
 
 def test_the_collecting_threads_exploration_mode_stays_in_that_thread():

@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -22,7 +20,14 @@ from sacrl.loops.eval_process import EvalProcess, EvalProcessError, EvalSpec
 from sacrl.run import train
 from sacrl.schema import validate
 from tests.conftest import TINY, make_cfg
-from tests.helpers import algo_state, leaves, rows, sacrl, without_final_eval
+from tests.helpers import (
+    algo_state,
+    assert_resumes_as_uninterrupted,
+    leaves,
+    rows,
+    sacrl_until_checkpoint,
+    without_final_eval,
+)
 
 SHORT_ANT = ["env.max_episode_steps=100", "eval_episodes=1"]
 CASES = {
@@ -123,40 +128,17 @@ def alive(pid: int) -> bool:
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads /proc")
 def test_a_kill_9_takes_the_evaluation_process_along_and_the_run_resumes_exactly(tmp_path):
     run, whole = tmp_path / "run", tmp_path / "whole"
-    args = [*TINY, "eval_overlap=true", f"hydra.run.dir={run}"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "sacrl", *args, "total_frames=30000"],
-        cwd=tmp_path,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.monotonic() + 240
-        frames = 0
-        while frames < 300 and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.05)
-            if (run / "ckpt" / ckpt.LAST).exists():
-                frames = ckpt.load(run / "ckpt" / ckpt.LAST)["counters"]["frames"]
-        assert frames >= 300, "the run did not reach its second checkpoint"
-        children = spawned_children(proc.pid)
-        assert children, "no evaluation process"
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
-        deadline = time.monotonic() + 20
-        while any(alive(c) for c in children) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert not any(alive(c) for c in children), "the evaluation process outlived its run"
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    killed_at = ckpt.load(run / "ckpt" / ckpt.LAST)["counters"]["frames"]
-    assert killed_at < 900
-    done = sacrl(f"resume={run}", "total_frames=900", cwd=tmp_path)
-    assert done.returncode == 0, done.stderr
-    train(make_cfg("total_frames=900"), whole)
-    assert rows(run) == rows(whole)  # the rows a kill left after the checkpoint are redone
-    a, b = algo_state(run), algo_state(whole)
-    assert all(torch.equal(a[k], b[k]) for k in a)
+    args = [*TINY, "eval_overlap=true", "total_frames=30000", f"hydra.run.dir={run}"]
+    proc = sacrl_until_checkpoint(args, run, tmp_path)
+    children = spawned_children(proc.pid)
+    assert children, "no evaluation process"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 20
+    while any(alive(c) for c in children) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(alive(c) for c in children), "the evaluation process outlived its run"
+    assert_resumes_as_uninterrupted(run, make_cfg("total_frames=900"), whole, tmp_path)
 
 
 class _Stub:
