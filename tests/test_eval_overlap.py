@@ -144,7 +144,7 @@ def test_a_kill_9_takes_the_evaluation_process_along_and_the_run_resumes_exactly
 class _Stub:
     """An algorithm as the evaluator sees one: a policy and a state."""
 
-    policy = TensorDictModule(torch.nn.Linear(11, 2), ["observation"], ["action"])
+    policy = TensorDictModule(torch.nn.Linear(10, 2), ["observation"], ["action"])  # Reacher
 
     def state_dict(self) -> dict:
         return {}
@@ -171,6 +171,21 @@ def test_a_dead_evaluation_process_stops_the_run_with_a_message(tmp_path):
         process.proc.join()
         with pytest.raises(EvalProcessError, match="evaluation process"):
             process.start(_Stub(), Counters(frames=150)).result()
+    finally:
+        process.close()
+
+
+def test_a_ctrl_c_while_the_evaluation_process_starts_leaves_it_working(tmp_path):
+    """Ctrl-C goes to the whole process group: the child, still importing, must not die of it
+    (the run stops through its own handler, then drains the child's evaluations)."""
+    process = EvalProcess(spec_for(tmp_path), sink=None)  # Reacher, the default env
+    try:
+        os.kill(process.proc.pid, signal.SIGINT)
+        time.sleep(0.5)
+        os.kill(process.proc.pid, signal.SIGINT)
+        stats = process.start(_Stub(), Counters(frames=150)).result()
+        assert stats["eval/length_mean"] == 50  # one Reacher episode
+        assert process.proc.is_alive()
     finally:
         process.close()
 

@@ -18,8 +18,11 @@ import io
 import multiprocessing as mp
 import os
 import signal
+import threading
 import traceback
 from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -59,7 +62,8 @@ class EvalProcess:
         ctx = mp.get_context("spawn")  # a fresh interpreter: no threads or locks inherited
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=serve, args=(child, spec, os.getpid()), daemon=True)
-        self.proc.start()
+        with _ctrl_c_ignored():  # inherited: a Ctrl-C while the child imports is the run's
+            self.proc.start()
         child.close()
         self.waiting: deque[Pending | None] = deque()  # one per message sent, in order
         self._best = -float("inf")
@@ -134,6 +138,22 @@ class EvalProcess:
             self.proc.terminate()
             self.proc.join()
         self.conn.close()
+
+
+@contextmanager
+def _ctrl_c_ignored() -> Iterator[None]:
+    """SIGINT ignored while a child starts: an ignored signal stays ignored in it (exec keeps
+    the disposition, and Python then installs no KeyboardInterrupt handler), so a Ctrl-C to
+    the process group stops the run as usual (the loop drains and closes the child) instead
+    of killing the child in its imports."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @dataclass
