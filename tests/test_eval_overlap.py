@@ -34,6 +34,7 @@ CASES = {
     "reacher": [],
     "ant-leg-switch": ["env=ant_3leg", "env.disable_at.frames=200", *SHORT_ANT],
     "td3": ["algo=td3"],
+    "torchrl-sac": ["algo=torchrl_sac"],  # a TorchRL actor, evaluated through env.rollout
 }
 
 
