@@ -18,6 +18,9 @@ repeat to the next; the tables quote medians:
   that wait counts in the window.
 - ``sacrl_lag`` (with ``--kinds``): ``sacrl`` with ``offpolicy.collect_overlap=true``, the
   next batch collected in a thread while the updates run (acting one batch of updates late).
+- ``sacrl_torchrl`` (with ``--kinds``): ``sacrl`` with TorchRL's ``Collector`` in place of
+  ``DirectCollector`` (the same batches, tests/test_direct_collector.py), to show what
+  stepping gymnasium directly saves.
 - ``sb3``: Stable-Baselines3's SAC or TD3 with the same settings, evaluation off, over
   ``--sb3-frames`` learning frames (``throughput.py``'s ``run_sb3``).
 
@@ -53,6 +56,7 @@ from _common import host, write_results
 
 KINDS = ("update", "sacrl", "sacrl_eval", "sacrl_overlap", "sb3")
 LAG = "sacrl_lag"  # --kinds only: evaluation off, offpolicy.collect_overlap=true
+TORCHRL = "sacrl_torchrl"  # --kinds only: evaluation off, TorchRL's Collector (not Direct)
 GYM_ID = {v: k for k, v in tp.SACRL_ENV.items()}  # reacher -> Reacher-v5 (throughput's names)
 EVAL_EPISODES = 10
 EVAL = ["eval_every=2500", f"eval_episodes={EVAL_EPISODES}"]  # the defaults of conf/config.yaml
@@ -60,6 +64,9 @@ LOG_EVERY = 500  # metrics rows at the warm-up's end and the window's end (both 
 TARGETS = {"off_over_update": 0.9, "eval_over_update": 0.8, "overlap_over_update": 0.8,
            "sacrl_over_sb3": 1.5}  # fmt: skip
 UPDATE = "update (the algorithm's step)"
+# TorchRL's Collector: GymEnv, transforms, step_mdp, maybe_reset around the gymnasium step;
+# DirectCollector (the default where it applies): its own conversions and reset bookkeeping.
+ENV_ROW = "env wrappers (TorchRL's, or DirectCollector's conversions)"
 
 
 @functools.cache
@@ -124,6 +131,10 @@ def run_window(kind: str, env: str, algo: str, args) -> dict:
     end = int(cfg.total_frames)
     cfg.total_frames = end + int(cfg.offpolicy.frames_per_batch)  # no evaluation at the budget
     timers = Timers()
+    if kind == TORCHRL:  # the collector sacrl used before DirectCollector, for comparison
+        from sacrl.loops.offpolicy import collect
+
+        collect.collects_directly = lambda env, policy: False
     with tempfile.TemporaryDirectory() as run_dir:
         with opened_run(cfg, run_dir) as loop:
             clock = instrument(loop, timers, s.warmup, end) if kind == "profile" else {}
@@ -176,15 +187,20 @@ def instrument(loop, timers: Timers, warmup: int, end: int) -> dict:
     """Timers around each stage of a lone run's loop (K = 1); on from the first batch the
     policy collects to the hooks at frame ``end`` (the window ``learning_phase`` times)."""
     import sacrl.loops.common as common
+    from sacrl.loops.offpolicy.collect import DirectCollector
 
     lane = loop.lanes[0]
     clock = {}
     collector, base = lane.collector, lane.collector.env.base_env
     act = lane.algo.policy.module  # the acting nn.Module inside the TensorDictModule
     act.forward = timers.wrap("policy_net", act.forward)
-    collector._wrapped_policy = timers.wrap("policy", collector._wrapped_policy)
-    env = collector.env
-    env.step_and_maybe_reset = timers.wrap("env", env.step_and_maybe_reset)
+    if isinstance(collector, DirectCollector):  # its step holds the policy call
+        collector._act = timers.wrap("policy", collector._act)
+        collector._step = timers.wrap("env", collector._step)
+    else:
+        collector._wrapped_policy = timers.wrap("policy", collector._wrapped_policy)
+        env = collector.env
+        env.step_and_maybe_reset = timers.wrap("env", env.step_and_maybe_reset)
     base._env.step = timers.wrap("gym", base._env.step)
     base._env.reset = timers.wrap("gym", base._env.reset)
     lane.buffer.extend = timers.wrap("buffer_write", lane.buffer.extend)
@@ -215,21 +231,31 @@ def instrument(loop, timers: Timers, warmup: int, end: int) -> dict:
         return hooks(before)
 
     lane.hooks = timed_hooks
-    iterator = collector.iterator
 
-    def timed_iterator():
-        it = iterator()
-        while True:
-            if not timers.on and warmup <= lane.counters.frames < end:
-                timers.on, clock["start"] = True, time.perf_counter()
-                clock["frames"] = end - lane.counters.frames
-            t0 = time.perf_counter()
-            batch = next(it)
-            if timers.on:
-                timers.s["collect"] += time.perf_counter() - t0
-            yield batch
+    def timed_batch(next_batch):
+        if not timers.on and warmup <= lane.counters.frames < end:
+            timers.on, clock["start"] = True, time.perf_counter()
+            clock["frames"] = end - lane.counters.frames
+        t0 = time.perf_counter()
+        batch = next_batch()
+        if timers.on:
+            timers.s["collect"] += time.perf_counter() - t0
+        return batch
 
-    collector.iterator = timed_iterator
+    if isinstance(collector, DirectCollector):
+        next_batch = collector.next_batch
+        collector.next_batch = lambda: timed_batch(next_batch)
+        clock["collector"] = "DirectCollector"
+    else:
+        iterator = collector.iterator
+
+        def timed_iterator():
+            it = iterator()
+            while True:
+                yield timed_batch(lambda: next(it))
+
+        collector.iterator = timed_iterator
+        clock["collector"] = "torchrl Collector"
     return clock
 
 
@@ -239,23 +265,27 @@ def breakdown_ms(timers: Timers, clock: dict) -> dict:
     frames = clock["frames"]
     t = defaultdict(float, {k: 1000 * v / frames for k, v in timers.s.items()})
     wall = 1000 * (clock["end"] - clock["start"]) / frames
+    direct = clock["collector"] == "DirectCollector"  # whose env step holds the policy call
     rows = {
         UPDATE: t["update"],
         "replay sampling": t["sample"],
         "update noise draw": t["noise"],
         "learn, rest (metrics sums)": t["learn"] - t["update"] - t["sample"] - t["noise"],
         "gymnasium step and reset (MuJoCo, the env's own Python)": t["gym"],
-        "TorchRL env wrappers (GymEnv, transforms, step_mdp, maybe_reset)": t["env"] - t["gym"],
+        ENV_ROW: t["env"] - t["gym"] - (t["policy"] if direct else 0.0),
         "policy network forward (the acting module)": t["policy_net"],
         "policy call, TensorDictModule in/out": t["policy"] - t["policy_net"],
-        "collector tensordict work (carrier, stack, clone)": t["collect"] - t["env"] - t["policy"],
+        "collector tensordict work (carrier, stack, clone)": t["collect"]
+        - t["env"]
+        - (0.0 if direct else t["policy"]),
         "buffer write": t["buffer_write"],
         "store, rest (episode returns, counters)": t["store"] - t["buffer_write"],
         "evaluation": t["evaluate"],
         "hooks, rest (metrics rows, progress)": t["hooks"] - t["evaluate"],
         "loop, rest": wall - t["collect"] - t["store"] - t["learn"] - t["hooks"],
     }
-    return {"frames": frames, "wall_ms_per_frame": wall, "ms_per_frame": rows}
+    return {"frames": frames, "wall_ms_per_frame": wall, "ms_per_frame": rows,
+            "collector": clock["collector"]}  # fmt: skip
 
 
 # -- the benchmark --------------------------------------------------------------------------
@@ -312,7 +342,7 @@ def main() -> None:
     p.add_argument("--updates", type=int, default=500, help="timed updates of update-only")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--profile", action="store_true", help="the per-frame breakdown instead")
-    p.add_argument("--kinds", nargs="+", choices=[*KINDS, LAG], help="these kinds only")
+    p.add_argument("--kinds", nargs="+", choices=[*KINDS, LAG, TORCHRL], help="these kinds only")
     p.add_argument("--note", default="", help="what else ran on the host")
     p.add_argument("--name", default=None, help="end_to_end, or end_to_end_profile")
     p.add_argument("--before-repeat", help="a shell command run before each repeat")
@@ -505,20 +535,22 @@ def rate_table(rows: list[dict], args) -> list[str]:
 
 
 def kinds_table(rows: list[dict], kinds: list[str]) -> list[str]:
-    """``--kinds``: each kind's median rate and its ratio to update-only."""
+    """``--kinds``: each kind's median rate, its ratio to update-only, and sacrl's to SB3's
+    and to sacrl with TorchRL's Collector where those ran."""
+    pairs = [(k, "update") for k in kinds if k != "update"]
+    pairs += [("sacrl", b) for b in ("sb3", TORCHRL) if "sacrl" in kinds and b in kinds]
     out = [
         "| env | algo | "
         + " | ".join(kinds)
         + " | "
-        + " | ".join(f"{k} / update" for k in kinds if k != "update")
+        + " | ".join(f"{a} / {b}" for a, b in pairs)
         + " |"
     ]
-    out.append("|---|---" + "|---" * (2 * len(kinds) - ("update" in kinds)) + "|")
+    out.append("|---|---" + "|---" * (len(kinds) + len(pairs)) + "|")
     for r in rows:
-        rates = " | ".join(f"{r['median'][k]:.1f}" for k in kinds)
-        ratios = " | ".join(
-            f"{r['over_update'].get(k, float('nan')):.2f}" for k in kinds if k != "update"
-        )
+        m = r["median"]
+        rates = " | ".join(f"{m[k]:.1f}" for k in kinds)
+        ratios = " | ".join(f"{m[a] / m[b]:.2f}" if a in m and b in m else "" for a, b in pairs)
         out.append(f"| {r['env']} | {r['algo']} | {rates} | {ratios} |")
     out += ["", "Every run, in repeat order:", ""]
     out += ["| env | algo | " + " | ".join(kinds) + " |", "|---|---" + "|---" * len(kinds) + "|"]

@@ -11,9 +11,7 @@ from pathlib import Path
 
 import torch
 from omegaconf import DictConfig, OmegaConf
-from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.envs.utils import ExplorationType
 
 from sacrl import status as run_status
 from sacrl.algos.policies import lagged_copy
@@ -21,6 +19,7 @@ from sacrl.envs import make_env, make_train_env
 from sacrl.errors import FolderInUse
 from sacrl.loops.common import Evaluator
 from sacrl.loops.eval_process import EvalProcess, EvalSpec
+from sacrl.loops.offpolicy.collect import make_collector
 from sacrl.loops.offpolicy.loop import Lane, OffPolicyLoop, Schedule
 from sacrl.loops.offpolicy.seeds import (
     MARKER,
@@ -62,21 +61,6 @@ def make_schedule(cfg: DictConfig) -> Schedule:
 def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
     return TensorDictReplayBuffer(
         storage=LazyTensorStorage(cfg.offpolicy.buffer_size, device=device)
-    )
-
-
-def make_collector(cfg: DictConfig, train_env, policy, device, frames_done: int) -> Collector:
-    return Collector(
-        train_env,
-        policy,
-        frames_per_batch=cfg.offpolicy.frames_per_batch,
-        total_frames=-1,
-        init_random_frames=max(0, cfg.offpolicy.init_random_frames - frames_done),
-        exploration_type=ExplorationType.RANDOM,
-        device=device,
-        storing_device="cpu",
-        auto_register_policy_transforms=False,  # our policies need no env transform
-        track_traj_ids=False,  # unused, and about 0.4 ms a frame
     )
 
 

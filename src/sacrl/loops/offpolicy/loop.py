@@ -27,6 +27,7 @@ from sacrl.algos.policies import acting_weights, sync_weights
 from sacrl.errors import Diverged
 from sacrl.evaluation import EpisodeInfo
 from sacrl.loops.common import Counters, check_finite, crossed
+from sacrl.loops.offpolicy.collect import carrier_of, load_carrier
 from sacrl.loops.offpolicy.seeds import NO_STREAM
 
 # What the algorithms read from a transition; the rest of the collector's output stays out
@@ -210,7 +211,7 @@ class Lane:
             "best_return": self.evaluator.best_return,
             "buffer": ckpt.buffer_state(self.buffer),
             "env": envs.capture(self.train_env),
-            "carrier": self.collector._carrier.clone(),  # the collector's current step
+            "carrier": carrier_of(self.collector),  # the collector's current step
             "switches": [sw.state_dict() for sw in self.switches],
             "info": self.info.state_dict(),
             "rng": ckpt.rng_state(),
@@ -244,7 +245,7 @@ class Lane:
         ckpt.load_buffer_state(self.buffer, state["buffer"])
         restored = envs.restore(self.train_env, state["env"])
         if restored:  # else (worker processes) the collector starts new episodes
-            self.collector._carrier.update(state["carrier"])
+            load_carrier(self.collector, state["carrier"])
         for switch, switch_state in zip(self.switches, state.get("switches", []), strict=False):
             switch.load_state_dict(switch_state)  # after the env: both envs get the switch
         if "info" in state:
