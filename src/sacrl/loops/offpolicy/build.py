@@ -89,7 +89,7 @@ def build_lane(
             eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys, run_dir / "ckpt", sink
         )
     acting = None
-    if cfg.offpolicy.get("collect_overlap"):  # its own weights and noise: see run_lagged
+    if cfg.offpolicy.get("collect_overlap"):  # its own weights and noise: see LaggedFeed
         noise = torch.Generator(device=device).manual_seed(cfg.seed + COLLECT_SEED_OFFSET)
         acting = lagged_copy(algo.policy, noise)
     return Lane(

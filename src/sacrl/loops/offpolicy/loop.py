@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import ExitStack
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -267,6 +268,62 @@ def _collect(source):
         return next(source)
 
 
+class Feed:
+    """A lane's batches for the loop: the collector's next batch when the loop asks."""
+
+    def __init__(self, lane: Lane):
+        self.source = iter(lane.collector)
+
+    def next(self):
+        return next(self.source)
+
+    def stored(self, lane: Lane, before: int, going_on) -> None:
+        """The batch is stored; its updates and hooks come next."""
+
+    def settle(self) -> None:
+        """The updates and hooks are done."""
+
+    def abandon(self) -> None:
+        """The updates or hooks failed."""
+
+    def keep(self, lane: Lane) -> None:
+        """The run stops here."""
+
+
+class LaggedFeed(Feed):
+    """``offpolicy.collect_overlap`` (K = 1): each batch acts with the policy as it was
+    before the previous batch's updates (``Lane.sync_acting``) and draws its noise from the
+    collector's own generator, so the next batch is collected in a thread while this one's
+    updates and hooks run, whenever ``may_collect_ahead`` allows; where it does not, it is
+    collected when the loop asks, to the same numbers. A stop that finds a batch collected
+    ahead leaves it in ``lane.pending`` (the checkpoint keeps it; a resume stores it first)."""
+
+    def __init__(self, lane: Lane, pool: ThreadPoolExecutor):
+        super().__init__(lane)
+        self.pool, self.future = pool, None
+        self.ahead, lane.pending = lane.pending, None
+
+    def next(self):
+        batch, self.ahead = self.ahead, None
+        return batch if batch is not None else next(self.source)
+
+    def stored(self, lane: Lane, before: int, going_on) -> None:
+        lane.sync_acting()
+        if lane.may_collect_ahead(before) and going_on():
+            self.future = self.pool.submit(_collect, self.source)
+
+    def settle(self) -> None:
+        if self.future is not None:
+            self.ahead, self.future = self.future.result(), None
+
+    def abandon(self) -> None:
+        if self.future is not None:  # let the thread finish first
+            self.future.cancel() or self.future.exception()
+
+    def keep(self, lane: Lane) -> None:
+        lane.pending = self.ahead  # collected, not stored
+
+
 class OffPolicyLoop:
     """K lanes in lockstep: each collects its batch and stores it, then all take their
     updates (one update of ``group``, the algorithm of all K seeds), then each runs its own
@@ -286,64 +343,51 @@ class OffPolicyLoop:
 
     def run(self) -> str:
         """Train until the budget is spent ("done") or a stop is requested ("interrupted")."""
-        total = self.lanes[0].s.total_frames
-        if self.counters.frames >= total:
+        if self.counters.frames >= self.lanes[0].s.total_frames:
             return "done"
+        with ExitStack() as stack:
+            if self.lanes[0].acting is not None:  # collect_overlap: one seed (the schema's rule)
+                pool = stack.enter_context(
+                    ThreadPoolExecutor(1, thread_name_prefix="sacrl-collect")
+                )
+                feeds = [LaggedFeed(self.lanes[0], pool)]
+            else:
+                feeds = [Feed(lane) for lane in self.lanes]
+            return self.run_feeds(feeds)
+
+    def run_feeds(self, feeds: list[Feed]) -> str:
+        total = self.lanes[0].s.total_frames
         start = time.perf_counter() - self.counters.wall_s
-        sources = [iter(lane.collector) for lane in self.lanes]
-        if self.lanes[0].acting is not None:  # collect_overlap: one seed (the schema's rule)
-            return self.run_lagged(sources[0], start, total)
+        pairs = list(zip(self.lanes, feeds, strict=True))
+
+        def going_on() -> bool:  # asked only by a feed that may collect ahead
+            return self.counters.frames < total and not self.stop_requested()
+
         while True:
             before = [lane.counters.frames for lane in self.lanes]
-            for lane, source in zip(self.lanes, sources, strict=True):
+            for (lane, feed), frames in zip(pairs, before, strict=True):
                 with lane.stream.active():
-                    lane.store(next(source))
-            self.learn()
-            wall = time.perf_counter() - start
-            for lane, frames in zip(self.lanes, before, strict=True):
-                lane.counters.wall_s = wall
-                with lane.stream.active():
-                    lane.hooks(frames)
+                    lane.store(feed.next())
+                    feed.stored(lane, frames, going_on)
+            try:
+                self.learn()
+                wall = time.perf_counter() - start
+                for lane, frames in zip(self.lanes, before, strict=True):
+                    lane.counters.wall_s = wall
+                    with lane.stream.active():
+                        lane.hooks(frames)
+            except BaseException:
+                for feed in feeds:
+                    feed.abandon()
+                raise
+            for feed in feeds:
+                feed.settle()
             if self.counters.frames >= total:
                 return self.finish("done")
             if self.stop_requested():
+                for lane, feed in pairs:
+                    feed.keep(lane)
                 return self.finish("interrupted")
-
-    def run_lagged(self, source, start: float, total: int) -> str:
-        """``run`` with ``offpolicy.collect_overlap`` (K = 1): each batch acts with the policy
-        as it was before the previous batch's updates (``Lane.sync_acting``), and draws its
-        noise from the collector's own generator. So the next batch can be collected in a
-        thread while this one's updates run, whenever ``may_collect_ahead`` allows; where it
-        does not, it is collected after the hooks, to the same numbers."""
-        lane = self.lanes[0]
-        batch, lane.pending = lane.pending if lane.pending is not None else next(source), None
-        with ThreadPoolExecutor(1, thread_name_prefix="sacrl-collect") as pool:
-            while True:
-                before = lane.counters.frames
-                lane.store(batch)
-                lane.sync_acting()
-                ahead = (
-                    lane.may_collect_ahead(before)
-                    and lane.counters.frames < total
-                    and not self.stop_requested()
-                )
-                future = pool.submit(_collect, source) if ahead else None
-                try:
-                    self.learn()
-                    lane.counters.wall_s = time.perf_counter() - start
-                    lane.hooks(before)
-                except BaseException:
-                    if future is not None:
-                        future.cancel() or future.exception()  # let the thread finish first
-                    raise
-                batch = future.result() if future is not None else None
-                if lane.counters.frames >= total:
-                    return self.finish("done")
-                if self.stop_requested():
-                    lane.pending = batch  # collected, not stored: the checkpoint keeps it
-                    return self.finish("interrupted")
-                if batch is None:
-                    batch = next(source)
 
     def learn(self) -> None:
         """The updates the frames have earned: each seed's batches and noise drawn in its
