@@ -50,6 +50,31 @@ def current_layout(cfg: DictConfig) -> DictConfig:
     return cfg
 
 
+# sacrl 0.1's factories (``make_<algo>``, ``algos/base.py``'s ``legacy_factory``): with
+# ``impl: fused`` each builds today's class, so its runs are today's algorithm.
+LEGACY_FUSED = {
+    "sacrl.algos.sac.make_sac": "sacrl.algos.sac.SAC",
+    "sacrl.algos.td3.make_td3": "sacrl.algos.td3.TD3",
+    "sacrl.algos.sac_v.make_sac_v": "sacrl.algos.sac_v.SACV",
+}
+
+
+def as_today(cfg: DictConfig) -> DictConfig:
+    """``current_layout``, with an algo node of sacrl 0.1's fused implementation written as
+    today's (``_target_`` the class it builds, no ``impl``): so a report puts an old run and
+    a new one of the same experiment in one group. A resume keeps the node as saved."""
+    cfg = current_layout(cfg)
+    algo = cfg.get("algo")
+    if algo is None or algo.get("impl") != "fused" or algo.get("_target_") not in LEGACY_FUSED:
+        return cfg
+    node = OmegaConf.to_container(algo, resolve=False)
+    node["_target_"] = LEGACY_FUSED[node["_target_"]]
+    del node["impl"]
+    cfg = cfg.copy()
+    cfg.algo = OmegaConf.create(node)
+    return cfg
+
+
 def load_saved(path: Path) -> DictConfig:
     """A run folder's config file, in today's layout."""
     return current_layout(OmegaConf.load(path))

@@ -19,7 +19,7 @@ from omegaconf import OmegaConf
 
 from sacrl import status as run_status
 from sacrl.metrics import read_metrics
-from sacrl.resuming import load_saved
+from sacrl.resuming import as_today
 
 # Top-level keys that differ between the seeds of one experiment, or never change results.
 NOT_GROUPED = ("seed", "resume", "progress", "threads", "logger", "eval_overlap")
@@ -167,9 +167,10 @@ def _load_yaml(path: Path) -> Any:
 
 
 def _load_config(path: Path) -> dict:
-    """A run's config in today's layout (older folders' off-policy keys moved under
-    ``offpolicy``), so runs of either age group by the same keys."""
-    return OmegaConf.to_container(load_saved(path), resolve=False)
+    """A run's config as today's (older folders' off-policy keys moved under ``offpolicy``,
+    sacrl 0.1's fused algo node as today's class: ``as_today``), so runs of either age group
+    by the same keys."""
+    return OmegaConf.to_container(as_today(OmegaConf.load(path)), resolve=False)
 
 
 def load_run(path: Path) -> Run:
