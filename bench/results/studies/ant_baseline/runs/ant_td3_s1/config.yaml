@@ -1,0 +1,47 @@
+algo:
+  _target_: sacrl.algos.td3.TD3
+  _partial_: true
+  hidden_sizes:
+  - 400
+  - 300
+  lr: 0.001
+  actor_lr: null
+  critic_lr: null
+  gamma: 0.99
+  tau: 0.005
+  policy_noise: 0.2
+  noise_clip: 0.5
+  policy_delay: 2
+  exploration_noise: 0.1
+  max_val: 1.0
+  precision: fp32
+env:
+  name: ant
+  id: sacrl/AntLegs-v0
+  kwargs: {}
+  max_episode_steps: null
+logger:
+  csv: {}
+seed: 1
+device: cpu
+threads: 1
+seeds_per_process: 1
+total_frames: 300000
+log_every: 1000
+eval_every: 5000
+eval_episodes: 10
+eval_video: false
+video_size:
+- 320
+- 240
+ckpt_every: 10000
+offpolicy:
+  init_random_frames: 10000
+  frames_per_batch: 50
+  utd_ratio: 1.0
+  batch_size: 256
+  buffer_size: 1000000
+  env_workers: 1
+progress: false
+resume: null
+init_from: null
