@@ -42,24 +42,12 @@ def build(algo: str, env_name: str):
 
 
 def collectors(cfg, envs, policy) -> dict:
-    from torchrl.collectors import Collector
-    from torchrl.envs.utils import ExplorationType
-
-    from sacrl.loops.offpolicy.collect import DirectCollector, make_collector
+    from sacrl.loops.offpolicy.collect import DirectCollector, make_collector, torchrl_collector
 
     direct = make_collector(cfg, envs[1], policy, "cpu", frames_done=0)
     assert isinstance(direct, DirectCollector), "the pair is not one DirectCollector takes"
-    torchrl = Collector(
-        envs[0],
-        policy,
-        frames_per_batch=cfg.offpolicy.frames_per_batch,
-        total_frames=-1,
-        exploration_type=ExplorationType.RANDOM,
-        device="cpu",
-        storing_device="cpu",
-        auto_register_policy_transforms=False,
-        track_traj_ids=False,
-    )  # fmt: skip  (what make_collector built before)
+    frames = cfg.offpolicy.frames_per_batch
+    torchrl = torchrl_collector(envs[0], policy, frames, 0, "cpu")  # what it replaces
     return {"torchrl": iter(torchrl), "direct": iter(direct)}
 
 

@@ -33,12 +33,9 @@ def new_collector(cfg, env, policy, direct: bool):
         collector = collect.make_collector(cfg, env, policy, "cpu", frames_done=0)
         assert isinstance(collector, DirectCollector)
         return collector
-    return Collector(  # what make_collector built before DirectCollector
-        env, policy, frames_per_batch=cfg.offpolicy.frames_per_batch, total_frames=-1,
-        init_random_frames=cfg.offpolicy.init_random_frames,
-        exploration_type=collect.ExplorationType.RANDOM, device="cpu", storing_device="cpu",
-        auto_register_policy_transforms=False, track_traj_ids=False,
-    )  # fmt: skip
+    return collect.torchrl_collector(  # what make_collector builds for other pairs
+        env, policy, cfg.offpolicy.frames_per_batch, cfg.offpolicy.init_random_frames, "cpu"
+    )
 
 
 def batches(algo: str, env_name: str, direct: bool, *overrides: str, n: int = BATCHES):

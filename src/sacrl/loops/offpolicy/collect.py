@@ -34,12 +34,18 @@ def make_collector(cfg, train_env, policy, device, frames_done: int):
     if collects_directly(train_env, policy):
         return DirectCollector(train_env, policy, cfg.offpolicy.frames_per_batch,
                                random_frames, device)  # fmt: skip
+    return torchrl_collector(train_env, policy, cfg.offpolicy.frames_per_batch,
+                             random_frames, device)  # fmt: skip
+
+
+def torchrl_collector(env, policy, frames_per_batch: int, init_random_frames: int, device):
+    """TorchRL's ``Collector`` as the loop runs it (and as DirectCollector reproduces it)."""
     return Collector(
-        train_env,
+        env,
         policy,
-        frames_per_batch=cfg.offpolicy.frames_per_batch,
+        frames_per_batch=frames_per_batch,
         total_frames=-1,
-        init_random_frames=random_frames,
+        init_random_frames=init_random_frames,
         exploration_type=ExplorationType.RANDOM,
         device=device,
         storing_device="cpu",
