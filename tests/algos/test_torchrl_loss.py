@@ -26,6 +26,7 @@ SHORT = [
 ]
 
 
+@pytest.mark.slow  # about 110 s for both; CI runs the slow tests after the default suite
 @pytest.mark.parametrize("algo", ["redq", "ddpg"])
 def test_a_torchrl_objective_from_yaml_learns_reacher(algo, tmp_path):
     """3000 frames (2500 updates): the deterministic policy beats a random one and the
@@ -39,6 +40,29 @@ def test_a_torchrl_objective_from_yaml_learns_reacher(algo, tmp_path):
         assert loop.run() == "done"
     final = float(rows(tmp_path)[-1]["eval/return_mean"])
     assert final > RANDOM_RETURN and final > start + 10, (start, final)
+
+
+@pytest.mark.parametrize("algo", ["redq", "ddpg"])
+def test_a_torchrl_objective_from_yaml_runs_and_updates_its_networks(algo, tmp_path):
+    """The default suite's short form of the learning test above: 400 frames, 200 updates
+    of small networks, to the end of the run, every parameter of the loss moved."""
+    tiny = ["algo.hidden_sizes=[16,16]", "offpolicy.batch_size=16", "eval_episodes=1"]
+    cfg = make_cfg(
+        f"algo={algo}",
+        *SHORT,
+        *tiny,
+        "total_frames=400",
+        "offpolicy.init_random_frames=200",
+        "eval_every=400",
+        "log_every=200",
+    )
+    with opened_run(cfg, tmp_path) as loop:
+        params = dict(loop.lanes[0].algo.algo.loss.named_parameters())
+        before = {k: v.detach().clone() for k, v in params.items()}
+        assert loop.run() == "done"
+    moved = [k for k, v in params.items() if not torch.equal(v, before[k])]
+    assert before and len(moved) == len(before), sorted(set(before) - set(moved))
+    assert len(rows(tmp_path)) >= 2
 
 
 def test_the_adapter_trains_one_seed_a_process():
