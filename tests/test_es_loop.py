@@ -217,7 +217,10 @@ def test_batched_step_only_where_it_defines_the_step_in_use():
     class SameStep(AntLegsEnv):
         pass
 
+    from sacrl.envs.stairs import AntStairsEnv
+
     assert batched_step(ToleranceReacherEnv) is ToleranceReacherEnv.step_many
+    assert batched_step(AntStairsEnv) is AntStairsEnv.step_many
     assert batched_step(SameStep) is AntLegsEnv.step_many
     assert batched_step(OwnStep) is None
     assert batched_step(gym.envs.mujoco.ant_v5.AntEnv) is None

@@ -94,19 +94,17 @@ def test_health_relative_to_the_surface_below():
 def test_progress_and_penalty_signs():
     env = AntStairsEnv(distance_penalty=2.5)
     env.reset(seed=0)
-    zero = np.zeros(8)
     place(env, 0.0, 0.0, STAND)
-    far = env.distance_to_target()
+    far = env.distances(env.data.qpos[None])
     place(env, 0.0, 0.1, STAND)
-    near = env.distance_to_target()
+    near = env.distances(env.data.qpos[None])
     assert near < far
-    _, toward = env.reward_terms(far, near, zero)
+    rest = (np.zeros((1, 8)), np.ones(1, dtype=bool), np.zeros((1, env.model.nbody, 6)))
+    reward_toward, toward = env.reward_terms(far, near, *rest)
     assert toward["reward_forward"] == pytest.approx((far - near) / env.dt)
     assert toward["reward_away"] == 0.0
-    _, away = env.reward_terms(near, far, zero)
+    reward_away, away = env.reward_terms(near, far, *rest)
     assert away["reward_forward"] < 0.0 and away["reward_away"] == -2.5
-    reward_toward, _ = env.reward_terms(far, near, zero)
-    reward_away, _ = env.reward_terms(near, far, zero)
     assert reward_toward - reward_away == pytest.approx(2 * (far - near) / env.dt + 2.5)
 
 
@@ -227,3 +225,125 @@ def test_torso_spread_is_an_info_key_of_the_stairs_config():
     policy = lambda td: td.set("action", env.action_spec.rand())  # noqa: E731
     stats = evaluate(env, policy, episodes=2, seed=0, info_keys=cfg.env.info_keys)
     assert stats["eval/torso_spread"] > 0
+
+
+def reference_step(env, action):
+    """The stairs step as it was written before ``step_many`` (one env, scalar arithmetic),
+    kept here as the specification the batched step must reproduce bit for bit."""
+    target, stairs, data = env._target, env.stairs, env.data
+
+    def distance():
+        return float(np.hypot(*(target[:2] - data.qpos[:2])))
+
+    def step_index(x, y):
+        end = stairs.step_front(stairs.n_steps) + stairs.top_length
+        if abs(x) > stairs.width / 2 or not stairs.start_distance <= y < end:
+            return 0
+        return min(stairs.n_steps, int((y - stairs.start_distance) // stairs.tread) + 1)
+
+    def healthy():
+        x, y, z = data.qpos[:3]
+        height = z - step_index(x, y) * stairs.rise
+        min_z, max_z = env._healthy_z_range
+        state = np.concatenate([data.qpos.flat, data.qvel.flat])
+        return bool(np.isfinite(state).all() and min_z <= height <= max_z)
+
+    before = distance()
+    env.do_simulation(action, env.frame_skip)
+    after = distance()
+    progress = env._forward_reward_weight * (before - after) / env.dt
+    penalty = -env._distance_penalty * float(after > before)
+    survive = float(healthy() * env._healthy_reward)
+    ctrl = float(env._ctrl_cost_weight * np.sum(np.square(action)))
+    contact_forces = np.clip(data.cfrc_ext, *env._contact_force_range)
+    contact = float(env._contact_cost_weight * np.sum(np.square(contact_forces)))
+    reward = progress + penalty + survive - ctrl - contact
+    x, y = data.qpos[:2]
+    env._stair_step = max(env._stair_step, step_index(x, y))
+    half = stairs.target_size / 2
+    gap = np.maximum(np.abs(data.qpos[:3] - target) - half, 0.0)
+    reached = bool(np.linalg.norm(gap) <= env._reach_threshold)
+    info = {
+        "reward_forward": progress,
+        "reward_away": penalty,
+        "reward_ctrl": -ctrl,
+        "reward_contact": -contact,
+        "reward_survive": survive,
+        "x_position": float(x),
+        "y_position": float(y),
+        "stair_step": env._stair_step,
+        "reached_target": reached,
+        "distance_to_target": distance(),
+        "torso_spread": env._spread.add(np.array([x, y])),
+    }
+    terminated = env._terminate_when_unhealthy and not healthy()
+    terminated = terminated or (env._terminate_at_target and reached)
+    position = (
+        data.qpos.flatten()[2:]
+        if env._exclude_current_positions_from_observation
+        else data.qpos.flatten()
+    )
+    parts = [position, data.qvel.flatten()]
+    if env._include_cfrc_ext_in_observation:
+        parts.append(contact_forces[1:].flatten())
+    obs = np.concatenate((np.concatenate(parts), target - data.qpos[:3]))
+    return obs, reward, bool(terminated), False, info
+
+
+VARIANTS = [
+    {},
+    {"include_cfrc_ext_in_observation": True, "contact_cost_weight": 5e-4},
+    {"terminate_at_target": True, "distance_penalty": 2.5},
+]
+
+
+def episode_starts(env: AntStairsEnv, k: int) -> None:
+    """Start k of a few: on the landing, over step 3, on the top step before the cube, high
+    above the landing (it falls: unhealthy)."""
+    spots = [None, (0.0, 3.5, 0.6 + STAND), (0.0, 10.9, 2.0 + STAND), (0.0, 0.0, 2.0 + STAND)]
+    if spots[k % 4] is not None:
+        place(env, *spots[k % 4])
+
+
+@pytest.mark.parametrize("kwargs", VARIANTS)
+def test_step_is_the_scalar_stairs_step_bit_for_bit(kwargs):
+    """``step`` (``step_many`` on one env) against the scalar definition it replaced: the
+    same observations, rewards, terminations and infos, value for value, on episodes that
+    walk the landing, stand on a step, reach the cube and fall."""
+    new, old = AntStairsEnv(**kwargs), AntStairsEnv(**kwargs)
+    rng = np.random.default_rng(3)
+    ended = 0
+    for k in range(8):
+        for env in (new, old):
+            env.reset(seed=k)
+            episode_starts(env, k)
+        for _ in range(60):
+            action = rng.uniform(-1, 1, 8).astype(rng.choice([np.float32, np.float64]))
+            got, want = new.step(action), reference_step(old, action)
+            np.testing.assert_array_equal(got[0], want[0])
+            assert got[1:4] == want[1:4]
+            assert got[4] == want[4] and list(got[4]) == list(want[4])
+            if got[2]:
+                ended += 1
+                break
+    assert ended >= 2  # falls (and, with terminate_at_target, the cube) were among them
+
+
+def test_step_many_is_each_envs_step():
+    """ES's lockstep call on 5 envs at once gives each env what its own ``step`` gives."""
+    batch = [AntStairsEnv() for _ in range(5)]
+    lone = [AntStairsEnv() for _ in range(5)]
+    for k, (a, b) in enumerate(zip(batch, lone, strict=True)):
+        a.reset(seed=k)
+        b.reset(seed=k)
+        episode_starts(a, k)
+        episode_starts(b, k)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        actions = rng.uniform(-1, 1, (5, 8))
+        obs, reward, terminated, info = AntStairsEnv.step_many(batch, actions)
+        for i, env in enumerate(lone):
+            want = env.step(actions[i])
+            np.testing.assert_array_equal(obs[i], want[0])
+            assert (reward[i], bool(terminated[i])) == (want[1], want[2])
+            assert {k: v[i].item() for k, v in info.items()} == want[4]

@@ -25,6 +25,9 @@ Health uses the torso height above the surface under the torso (top of the step 
 landing, or 0 elsewhere), so the top step is healthy and falling off the stairs is not.
 Episodes end when unhealthy (as Ant) and, with ``terminate_at_target``, at the target.
 
+``step_many`` steps several envs at once (ES's lockstep rollouts): the physics per env, the
+rest once for the batch; ``step`` is ``step_many`` on one env, so both give the same numbers.
+
 Info per step: ``stair_step`` (highest step the torso has been over this episode, 0 = not on
 the stairs yet, ``n_steps`` = top), ``reached_target`` (torso centre within
 ``reach_threshold`` of the cube), ``distance_to_target`` (the horizontal one above) and
@@ -108,6 +111,10 @@ class Stairs:
         if abs(x) > self.width / 2 or not self.start_distance <= y < end:
             return 0
         return min(self.n_steps, int((y - self.start_distance) // self.tread) + 1)
+
+    def steps_under(self, qpos: np.ndarray) -> np.ndarray:
+        """``step_index`` under each torso (qpos rows)."""
+        return np.array([self.step_index(x, y) for x, y in qpos[:, :2].tolist()], dtype=int)
 
     def surface_height(self, x: float, y: float) -> float:
         """Height of the stairs under (x, y); 0 on the landing, the floor or over nothing."""
@@ -227,40 +234,126 @@ class AntStairsEnv(AntEnv):
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         return model, mujoco.MjData(model)
 
+    def distances(self, qpos: np.ndarray) -> np.ndarray:
+        """Horizontal distance from each torso (qpos rows) to the target's centre."""
+        gap = self._target[:2] - qpos[:, :2]
+        return np.hypot(gap[:, 0], gap[:, 1])
+
     def distance_to_target(self) -> float:
-        """Horizontal distance from the torso to the target's centre."""
-        return float(np.hypot(*(self._target[:2] - self.data.qpos[:2])))
+        return float(self.distances(self.data.qpos[None])[0])
+
+    def reached(self, qpos: np.ndarray) -> np.ndarray:
+        """Whether each torso centre is within ``reach_threshold`` of the target cube."""
+        half = self.stairs.target_size / 2
+        gap = np.maximum(np.abs(qpos[:, :3] - self._target) - half, 0.0)
+        return np.sqrt(np.square(gap).sum(1)) <= self._reach_threshold
 
     def reached_target(self) -> bool:
-        """Whether the torso centre is within ``reach_threshold`` of the target cube."""
-        half = self.stairs.target_size / 2
-        gap = np.maximum(np.abs(self.data.qpos[:3] - self._target) - half, 0.0)
-        return bool(np.linalg.norm(gap) <= self._reach_threshold)
+        return bool(self.reached(self.data.qpos[None])[0])
+
+    def healthy(self, qpos: np.ndarray, qvel: np.ndarray, under: np.ndarray) -> np.ndarray:
+        """Finite state and torso height above the surface under it (``under``: the step
+        under each torso) within Ant's range."""
+        height = qpos[:, 2] - under * self.stairs.rise
+        min_z, max_z = self._healthy_z_range
+        finite = np.isfinite(qpos).all(1) & np.isfinite(qvel).all(1)
+        return finite & (min_z <= height) & (height <= max_z)
 
     @property
     def is_healthy(self) -> bool:
-        x, y, z = self.data.qpos[:3]
-        height = z - self.stairs.surface_height(x, y)
-        min_z, max_z = self._healthy_z_range
-        return bool(np.isfinite(self.state_vector()).all() and min_z <= height <= max_z)
+        qpos = self.data.qpos[None]
+        return bool(self.healthy(qpos, self.data.qvel[None], self.stairs.steps_under(qpos))[0])
 
     def reward_terms(
-        self, distance_before: float, distance_after: float, action: np.ndarray
-    ) -> tuple[float, dict[str, float]]:
-        """Ant's terms with progress toward the target as the forward term, plus the penalty."""
-        progress = self._forward_reward_weight * (distance_before - distance_after) / self.dt
-        penalty = -self._distance_penalty * float(distance_after > distance_before)
-        healthy = float(self.healthy_reward)
-        ctrl_cost = float(self.control_cost(action))
-        contact_cost = float(self.contact_cost)
+        self,
+        before: np.ndarray,
+        after: np.ndarray,
+        actions: np.ndarray,
+        healthy: np.ndarray,
+        contact: np.ndarray,
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Ant's terms with progress toward the target as the forward term, plus the penalty;
+        one row per env: distances before and after the step, actions, health, clipped
+        contact forces [n, nbody, 6]."""
+        progress = self._forward_reward_weight * (before - after) / self.dt
+        penalty = -self._distance_penalty * (after > before)
+        survive = healthy * self._healthy_reward
+        ctrl_cost = (self._ctrl_cost_weight * np.square(actions).sum(-1)).astype(np.float64)
+        contact_sq = np.square(contact).reshape(len(contact), -1).sum(-1)
+        contact_cost = (self._contact_cost_weight * contact_sq).astype(np.float64)
         info = {
             "reward_forward": progress,
             "reward_away": penalty,
             "reward_ctrl": -ctrl_cost,
             "reward_contact": -contact_cost,
-            "reward_survive": healthy,
+            "reward_survive": survive,
         }
-        return progress + penalty + healthy - ctrl_cost - contact_cost, info
+        return progress + penalty + survive - ctrl_cost - contact_cost, info
+
+    def step(self, action):
+        """``step_many`` on this env alone."""
+        if np.shape(action) != (self.model.nu,):
+            raise ValueError(f"action shape {np.shape(action)}, expected ({self.model.nu},)")
+        obs, reward, terminated, info = self.step_many([self], np.asarray(action)[None])
+        if self.render_mode == "human":
+            self.render()
+        return obs[0], float(reward[0]), bool(terminated[0]), False, scalars(info)
+
+    @staticmethod
+    def step_many(envs: list[AntStairsEnv], actions: np.ndarray):
+        """One step of each env in ``envs`` (action ``actions[i]``): observations, rewards,
+        terminations and info terms, one row per env. The one definition of the stairs
+        step: ``step`` calls it for one env, ES's lockstep rollouts for many
+        (``population.py``). The physics runs per env (Ant-v5's calls), the rest once for the
+        batch. The envs share their settings (those of ``envs[0]`` apply)."""
+        n, first = len(envs), envs[0]
+        model = first.model
+        qpos, qvel = np.empty((n, model.nq)), np.empty((n, model.nv))
+        cfrc = np.empty((n, model.nbody, 6))
+        start = np.empty((n, model.nq))
+        for i, env in enumerate(envs):  # the per-env Python is kept to the physics calls
+            model, data = env.model, env.data
+            start[i] = data.qpos
+            data.ctrl[:] = actions[i]
+            mujoco.mj_step(model, data, nstep=env.frame_skip)
+            mujoco.mj_rnePostConstraint(model, data)  # as gymnasium's MujocoEnv does
+            qpos[i], qvel[i], cfrc[i] = data.qpos, data.qvel, data.cfrc_ext
+        before, after = first.distances(start), first.distances(qpos)
+        under = first.stairs.steps_under(qpos)
+        healthy = first.healthy(qpos, qvel, under)
+        contact = np.clip(cfrc, *first._contact_force_range)
+        reward, info = first.reward_terms(before, after, actions, healthy, contact)
+        info.update(AntStairsEnv.stairs_info(envs, qpos, after, under))
+        terminated = ~healthy if first._terminate_when_unhealthy else np.zeros(n, dtype=bool)
+        if first._terminate_at_target:
+            terminated = terminated | info["reached_target"]
+        return first.observations(qpos, qvel, contact), reward, terminated, info
+
+    @staticmethod
+    def stairs_info(envs: list[AntStairsEnv], qpos, distance, under) -> dict:
+        """Position, highest step so far, target reached, distance and torso spread of each
+        env's episode, after its step (or reset) to ``qpos`` (``under``: the step under
+        each torso)."""
+        first = envs[0]
+        spread = np.empty(len(envs))
+        for i, env in enumerate(envs):
+            env._stair_step = max(env._stair_step, int(under[i]))
+            spread[i] = env._spread.add(qpos[i, :2].copy())
+        return {
+            "x_position": qpos[:, 0].copy(),
+            "y_position": qpos[:, 1].copy(),
+            "stair_step": np.array([env._stair_step for env in envs]),
+            "reached_target": first.reached(qpos),
+            "distance_to_target": distance,
+            "torso_spread": spread,
+        }
+
+    def observations(self, qpos: np.ndarray, qvel: np.ndarray, contact: np.ndarray):
+        """Ant-v5's observation of each row, then the target centre minus the torso."""
+        parts = [qpos[:, 2:] if self._exclude_current_positions_from_observation else qpos, qvel]
+        if self._include_cfrc_ext_in_observation:
+            parts.append(contact[:, 1:].reshape(len(qpos), -1))
+        return np.concatenate([*parts, self._target - qpos[:, :3]], axis=1)
 
     def get_snapshot(self) -> dict:
         """MuJoCo state plus the episode's highest step and torso spread, so a resumed
@@ -273,32 +366,10 @@ class AntStairsEnv(AntEnv):
         self._stair_step = int(state["stair_step"])
         self._spread = copy.deepcopy(state.get("spread", Spread()))  # older snapshots: none
 
-    def step(self, action):
-        distance_before = self.distance_to_target()
-        self.do_simulation(action, self.frame_skip)
-        distance_after = self.distance_to_target()
-        reward, info = self.reward_terms(distance_before, distance_after, action)
-        info.update(self._stairs_info())
-        terminated = self._terminate_when_unhealthy and not self.is_healthy
-        terminated = terminated or (self._terminate_at_target and info["reached_target"])
-        if self.render_mode == "human":
-            self.render()
-        return self._get_obs(), reward, bool(terminated), False, info
-
-    def _stairs_info(self) -> dict:
-        x, y = self.data.qpos[:2]
-        self._stair_step = max(self._stair_step, self.stairs.step_index(x, y))
-        return {
-            "x_position": float(x),
-            "y_position": float(y),
-            "stair_step": self._stair_step,
-            "reached_target": self.reached_target(),
-            "distance_to_target": self.distance_to_target(),
-            "torso_spread": self._spread.add(np.array([x, y])),
-        }
-
     def _get_obs(self) -> np.ndarray:
-        return np.concatenate((super()._get_obs(), self._target - self.data.qpos[:3]))
+        data = self.data
+        contact = np.clip(data.cfrc_ext, *self._contact_force_range)
+        return self.observations(data.qpos[None], data.qvel[None], contact[None])[0]
 
     def reset_model(self) -> np.ndarray:
         self._stair_step = 0
@@ -306,7 +377,14 @@ class AntStairsEnv(AntEnv):
         return super().reset_model()
 
     def _get_reset_info(self) -> dict:
-        return self._stairs_info()
+        qpos = self.data.qpos[None]
+        under = self.stairs.steps_under(qpos)
+        return scalars(AntStairsEnv.stairs_info([self], qpos, self.distances(qpos), under))
+
+
+def scalars(info: dict[str, np.ndarray]) -> dict:
+    """One env's row of a batch's info: Python floats, ints and bools."""
+    return {k: v[0].item() for k, v in info.items()}
 
 
 if ENV_ID not in gym.registry:

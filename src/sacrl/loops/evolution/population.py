@@ -3,7 +3,7 @@
 Each worker owns the gymnasium envs of a slice of the population (the registered ``sacrl/``
 or gymnasium ids, so every env has one definition and one reward). Its members step
 together: one batched matmul per layer over the members' stacked parameters, then one
-``step_many`` call for the live members where the env class has one (Reacher, Ant: the
+``step_many`` call for the live members where the env class has one (Reacher, Ant, stairs: the
 physics per member, observation and reward once for the batch), else one ``step`` per live
 member; a member whose episode ended is masked out. The hot path calls the
 unwrapped env (the time limit is counted here) and skips TorchRL's wrapper, about 4x the cost
@@ -117,7 +117,7 @@ class SliceWorker:
         """step(live, actions, obs, out, alive): one step of the live members (unwrapped
         envs: the time limit is counted by the caller), writing their observations, adding
         their rewards and infos, and clearing ``alive`` where an episode terminated. An env
-        class with ``step_many`` (Reacher, Ant) steps the whole batch in one call; others
+        class with ``step_many`` (Reacher, Ant, stairs) steps the whole batch in one call; others
         step member by member."""
         many = batched_step(type(envs[0]))
 
