@@ -28,6 +28,8 @@ import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
 
+from sacrl.envs.batched import StepsMany
+
 ENV_ID = "sacrl/AntLegs-v0"
 LEGS = (1, 2, 3, 4)
 DISABLED_RGBA = np.array([0.9, 0.1, 0.1, 1.0])
@@ -71,7 +73,7 @@ def validate_legs(legs: Iterable[int] | None) -> tuple[int, ...]:
     return tuple(sorted({int(leg) for leg in legs}))
 
 
-class AntLegsEnv(AntEnv):
+class AntLegsEnv(StepsMany, AntEnv):
     """Ant-v5 whose ``disabled_legs`` produce no torque; changeable at run time."""
 
     def __init__(self, disabled_legs: Iterable[int] | None = (), **kwargs):
@@ -113,16 +115,6 @@ class AntLegsEnv(AntEnv):
     def set_snapshot(self, state: dict) -> None:
         mujoco.mj_copyData(self.data, self.model, state["mjdata"])
         self.set_disabled_legs(state["disabled_legs"])
-
-    def step(self, action):
-        """Ant-v5's step (``step_many`` on this env alone), plus ``working_legs``."""
-        if np.shape(action) != (self.model.nu,):
-            raise ValueError(f"action shape {np.shape(action)}, expected ({self.model.nu},)")
-        obs, reward, terminated, info = self.step_many([self], np.asarray(action)[None])
-        if self.render_mode == "human":
-            self.render()
-        info = {k: v[0] if k != "working_legs" else int(v[0]) for k, v in info.items()}
-        return obs[0], reward[0], bool(terminated[0]), False, info
 
     @staticmethod
     def step_many(envs: list[AntLegsEnv], actions: np.ndarray):

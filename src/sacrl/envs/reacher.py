@@ -19,10 +19,12 @@ import mujoco
 import numpy as np
 from gymnasium.envs.mujoco.reacher_v5 import ReacherEnv
 
+from sacrl.envs.batched import StepsMany
+
 ENV_ID = "sacrl/Reacher-v0"
 
 
-class ToleranceReacherEnv(ReacherEnv):
+class ToleranceReacherEnv(StepsMany, ReacherEnv):
     """Reacher-v5 that ends the episode when the fingertip reaches the target."""
 
     def __init__(self, tolerance: float | None = None, **kwargs):
@@ -36,16 +38,6 @@ class ToleranceReacherEnv(ReacherEnv):
     def fingertip_distance(self) -> float:
         delta = self.get_body_com("fingertip") - self.get_body_com("target")
         return float(np.linalg.norm(delta))
-
-    def step(self, action):
-        if np.shape(action) != (self.model.nu,):
-            raise ValueError(f"action shape {np.shape(action)}, expected ({self.model.nu},)")
-        obs, reward, terminated, info = self.step_many([self], np.asarray(action)[None])
-        if self.render_mode == "human":
-            self.render()
-        info = {"reward_dist": info["reward_dist"][0], "reward_ctrl": info["reward_ctrl"][0],
-                "distance": float(info["distance"][0])}  # fmt: skip
-        return obs[0], reward[0], bool(terminated[0]), False, info
 
     @staticmethod
     def step_many(envs: list[ToleranceReacherEnv], actions: np.ndarray):

@@ -26,7 +26,7 @@ landing, or 0 elsewhere), so the top step is healthy and falling off the stairs 
 Episodes end when unhealthy (as Ant) and, with ``terminate_at_target``, at the target.
 
 ``step_many`` steps several envs at once (ES's lockstep rollouts): the physics per env, the
-rest once for the batch; ``step`` is ``step_many`` on one env, so both give the same numbers.
+rest once for the batch; ``step`` is ``step_many`` on one env (``batched.StepsMany``).
 
 Info per step: ``stair_step`` (highest step the torso has been over this episode, 0 = not on
 the stairs yet, ``n_steps`` = top), ``reached_target`` (torso centre within
@@ -48,6 +48,8 @@ import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
 from gymnasium.spaces import Box
+
+from sacrl.envs.batched import StepsMany, row
 
 ENV_ID = "sacrl/AntStairs-v0"
 STEP_RGBA = (0.55, 0.6, 0.7, 1.0)
@@ -174,7 +176,7 @@ def build_spec(xml_file: str, stairs: Stairs, keep_floor: bool) -> mujoco.MjSpec
     return spec
 
 
-class AntStairsEnv(AntEnv):
+class AntStairsEnv(StepsMany, AntEnv):
     """Ant-v5 climbing towards a target block at the top of a flight of stairs."""
 
     def __init__(
@@ -290,15 +292,6 @@ class AntStairsEnv(AntEnv):
         }
         return progress + penalty + survive - ctrl_cost - contact_cost, info
 
-    def step(self, action):
-        """``step_many`` on this env alone."""
-        if np.shape(action) != (self.model.nu,):
-            raise ValueError(f"action shape {np.shape(action)}, expected ({self.model.nu},)")
-        obs, reward, terminated, info = self.step_many([self], np.asarray(action)[None])
-        if self.render_mode == "human":
-            self.render()
-        return obs[0], float(reward[0]), bool(terminated[0]), False, scalars(info)
-
     @staticmethod
     def step_many(envs: list[AntStairsEnv], actions: np.ndarray):
         """One step of each env in ``envs`` (action ``actions[i]``): observations, rewards,
@@ -379,12 +372,7 @@ class AntStairsEnv(AntEnv):
     def _get_reset_info(self) -> dict:
         qpos = self.data.qpos[None]
         under = self.stairs.steps_under(qpos)
-        return scalars(AntStairsEnv.stairs_info([self], qpos, self.distances(qpos), under))
-
-
-def scalars(info: dict[str, np.ndarray]) -> dict:
-    """One env's row of a batch's info: Python floats, ints and bools."""
-    return {k: v[0].item() for k, v in info.items()}
+        return row(AntStairsEnv.stairs_info([self], qpos, self.distances(qpos), under))
 
 
 if ENV_ID not in gym.registry:
