@@ -137,6 +137,33 @@ def test_leg_switch_drop_and_recovery(tmp_path):
     assert record["switches"][0]["frames to 90% of before"] == "2000"
 
 
+def test_a_switched_run_beside_one_that_started_switched_at_equal_frames_since(tmp_path):
+    """Report 001's comparison: the pretrained runs (4 legs to frame 2000, then 3) against
+    runs with 3 legs from the start, at the same frames on 3 legs, over seeds."""
+    pre = [(1000, 500.0), (2000, 1000.0), (2000, 200.0), (3000, 600.0), (4000, 900.0)]
+    for seed, bump in ((0, 0.0), (1, 100.0)):
+        evals = [(f, r + bump) for f, r in pre]
+        write_run(tmp_path / "pre" / f"s{seed}", seed, evals, legs=[4, 4, 3, 3, 3])
+        scratch = [(1000, 100.0 + bump), (2000, 300.0 + bump), (3000, 400.0)]
+        run = write_run(tmp_path / "scratch" / f"s{seed}", seed, scratch, legs=[3, 3, 3])
+        cfg = OmegaConf.load(run / "config.yaml")
+        cfg.env.name = "ant_3leg"  # its own group
+        OmegaConf.save(cfg, run / "config.yaml")
+    record = make_report([tmp_path / "pre", tmp_path / "scratch"], tmp_path / "out")
+    got = {(r["group"], r["frames_since_switch"]): r for r in record["since_switch"]}
+    labels = {g for g, _ in got}
+    (scratch,) = [g for g in labels if "ant_3leg" in g]
+    (pre,) = labels - {scratch}
+    assert {x for _, x in got} == {1000.0, 2000.0}  # the range both have (scratch: no 0)
+    # 1000 and 2000 frames since: pretrained at frames 3000 and 4000, scratch 1000 and 2000
+    assert [got[pre, x]["mean"] for x in (1000.0, 2000.0)] == [650.0, 950.0]
+    assert [got[scratch, x]["mean"] for x in (1000.0, 2000.0)] == [150.0, 350.0]
+    assert got[pre, 1000.0]["n"] == 2
+    assert (got[pre, 1000.0]["ci_low"], got[pre, 1000.0]["ci_high"]) == (600.0, 700.0)
+    assert (tmp_path / "out" / "return_since_switch.png").exists()
+    assert "frames since" in (tmp_path / "out" / "report.md").read_text()
+
+
 def test_never_recovered_and_env_keys(tmp_path):
     evals = [(1000, 10.0), (1000, 1.0), (2000, 5.0)]
     run = write_run(tmp_path / "r", 0, evals, legs=[4, 3, 3], extra=[1, 2, 4])

@@ -5,8 +5,9 @@ except the seed, and writes ``report.md``, ``report.html`` and PNG plots (mean o
 95% bootstrap band): evaluation return and the training episodes' return against env
 frames (``--x episodes``: training episodes), evaluation return against wall time; a
 final-performance table (mean, std, IQM with 5+ seeds, 95% CI, seeds, frames), the env's
-own evaluation keys (success, highest stair step...), env switches (the drop and the
-frames to recover 90% of the pre-switch return), and every run left out and why.
+own evaluation keys (success, highest stair step...), env switches (the drop, the frames
+to recover 90% of the pre-switch return, and the return at equal frames since the switch
+beside runs that started switched), and every run left out and why.
 """
 
 from __future__ import annotations
@@ -28,7 +29,14 @@ from sacrl.reporting.runs import (
     find_runs,
     group_runs,
 )
-from sacrl.reporting.tables import BEST_RULE, extra_table, final_table, switch_table
+from sacrl.reporting.switch import SINCE, mark_since_switch
+from sacrl.reporting.tables import (
+    BEST_RULE,
+    extra_table,
+    final_table,
+    since_switch_table,
+    switch_table,
+)
 
 X_AXES = ("frames", "episodes")  # what the curves are drawn against, besides wall time
 TRAIN_CAPTION = (
@@ -58,9 +66,9 @@ def make_report(folders: list[str | Path], out: str | Path, x: str = "frames") -
     )
     if shared:
         doc.text("Overrides shared by every group: " + " ".join(shared))
-    record: dict = {"groups": [], "left_out": [], "switches": []}
+    record: dict = {"groups": [], "left_out": [], "switches": [], "since_switch": []}
     if groups:
-        record["groups"], record["switches"] = group_sections(doc, groups, out, x)
+        record.update(group_sections(doc, groups, out, x))
     if left_out:
         record["left_out"] = left_out_section(doc, left_out)
     doc.write(out)
@@ -68,8 +76,9 @@ def make_report(folders: list[str | Path], out: str | Path, x: str = "frames") -
     return record
 
 
-def group_sections(doc: Document, groups: list[Group], out: Path, x: str):
-    """The finished groups' tables and plots; returns their records and the switches'."""
+def group_sections(doc: Document, groups: list[Group], out: Path, x: str) -> dict:
+    """The finished groups' tables and plots; returns their records: ``groups``,
+    ``switches`` and ``since_switch``."""
     head, rows, records = final_table(groups)
     doc.heading("Final evaluation return")
     doc.text(
@@ -90,11 +99,36 @@ def group_sections(doc: Document, groups: list[Group], out: Path, x: str):
             if plots.plot(groups, key, x, out / name, marks):
                 doc.image(name, f"{key} against {plots.X_LABELS[x]}")
     if not s_rows:
-        return records, []
+        return {"groups": records}
     doc.heading("Env switches")
     doc.text("Dashed lines on the return plots mark the switch (median over seeds).")
     doc.table(s_head, s_rows)
-    return records, [dict(zip(s_head, row, strict=True)) for row in s_rows]
+    switches = [dict(zip(s_head, row, strict=True)) for row in s_rows]
+    return {
+        "groups": records,
+        "switches": switches,
+        "since_switch": since_section(doc, groups, out),
+    }
+
+
+def since_section(doc: Document, groups: list[Group], out: Path) -> list[dict]:
+    """Switched runs beside runs that started in the switched configuration: the return
+    against the frames since the switch (since the start for a run without one)."""
+    if not mark_since_switch([r for g in groups for r in g.runs]):
+        return []
+    table = since_switch_table(groups)
+    if table is None:
+        return []
+    doc.text(
+        "At equal frames in the final configuration (frames since the switch; a run that "
+        "never switched, such as one with the leg disabled from the start: since its "
+        "start): evaluation return, mean over seeds [95% bootstrap interval] (seeds)."
+    )
+    doc.table(*table[:2])
+    name = "return_since_switch.png"
+    if plots.plot(groups, RETURN, SINCE, out / name, None, "evaluation return"):
+        doc.image(name, "evaluation return against frames since the switch")
+    return table[2]
 
 
 def curve_plots(doc: Document, groups: list[Group], out: Path, x: str, marks: dict) -> None:

@@ -18,7 +18,12 @@ WALL_POINTS = 60
 MAX_POINTS = 200  # a longer union of the seeds' x values goes on an even grid
 LABEL_WIDTH = 90  # characters in a legend line
 LEGEND_LINE_IN = 0.14  # inches of figure height per legend line
-X_LABELS = {"frames": "env frames", "episodes": "training episodes", "wall_s": "wall time (s)"}
+X_LABELS = {
+    "frames": "env frames",
+    "episodes": "training episodes",
+    "wall_s": "wall time (s)",
+    "frames_since_switch": "env frames since the switch (without one: since the start)",
+}
 CAPTION = (
     "Curves: the mean over a group's seeds with its 95% bootstrap band, drawn only where "
     "every seed of the group has data (the x-axis clipped to the shortest seed's range), "

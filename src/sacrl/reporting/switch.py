@@ -1,5 +1,7 @@
 """Env switches during training (a leg disabled mid-run): when, how far the return
-dropped, and how many frames it took to get back to 90% of the pre-switch return."""
+dropped, how many frames it took to get back to 90% of the pre-switch return, and each
+run's frames since its switch, to set a switched run beside one that started in the
+switched configuration (report 001: pretrained against scratch at equal 3-leg frames)."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ from sacrl.reporting.runs import RETURN, Run
 
 SWITCH_COLUMN = "working_legs"
 RECOVERED = 0.9  # of the pre-switch return
+SINCE = "frames_since_switch"  # a derived x-axis (mark_since_switch), not a metrics column
 
 
 @dataclass
@@ -29,16 +32,23 @@ def threshold(before: float) -> float:
     return before - (1.0 - RECOVERED) * abs(before)
 
 
+def change_rows(run: Run) -> tuple[int, int] | None:
+    """Indices in ``run.rows`` of the rows either side of the first drop of
+    ``working_legs`` (the last row with the old value, the first with the new one)."""
+    rows = [i for i, r in enumerate(run.rows) if r.get(SWITCH_COLUMN) is not None]
+    col = [run.rows[i][SWITCH_COLUMN] for i in rows]
+    return next(((rows[j], rows[j + 1]) for j in range(len(rows) - 1) if col[j + 1] < col[j]), None)
+
+
 def find_switch(run: Run) -> Switch | None:
     """The first drop of ``working_legs`` in the run's rows, with the evaluations the loop
     made right before (old value) and right after (new value) it."""
-    rows = [r for r in run.rows if r.get(SWITCH_COLUMN) is not None]
-    pairs = zip(rows, rows[1:], strict=False)
-    change = next(((a, b) for a, b in pairs if b[SWITCH_COLUMN] < a[SWITCH_COLUMN]), None)
+    change = change_rows(run)
     if change is None:
         return None
-    old, new = change[0][SWITCH_COLUMN], change[1][SWITCH_COLUMN]
-    at = int(change[1]["frames"])
+    a, b = run.rows[change[0]], run.rows[change[1]]
+    old, new = a[SWITCH_COLUMN], b[SWITCH_COLUMN]
+    at = int(b["frames"])
     evals = [r for r in run.evals if r.get(SWITCH_COLUMN) is not None]
     before = [r for r in evals if r["frames"] <= at and r[SWITCH_COLUMN] == old]
     after = [r for r in evals if r["frames"] >= at and r[SWITCH_COLUMN] == new]
@@ -46,6 +56,26 @@ def find_switch(run: Run) -> Switch | None:
         return None
     pre, post = before[-1][RETURN], after[0][RETURN]
     back = next((r for r in after if r[RETURN] >= threshold(pre)), None)
-    episodes = change[1].get("episodes")
+    episodes = b.get("episodes")
     recovery = None if back is None else int(back["frames"]) - at
     return Switch(at, pre, post, recovery, None if episodes is None else int(episodes))
+
+
+def mark_since_switch(runs: list[Run]) -> bool:
+    """Give every row a run has in its final configuration ``SINCE``: its frames less the
+    frame of the run's switch; a run that logs ``working_legs`` and never switched counts
+    from its start. Rows before a switch (the evaluation right before it included) get
+    none. Whether any run switched (else the axis says nothing and is left out)."""
+    switched = False
+    for run in runs:
+        if not any(r.get(SWITCH_COLUMN) is not None for r in run.rows):
+            continue
+        change = change_rows(run)
+        first, offset = (
+            (0, 0) if change is None else (change[1], int(run.rows[change[1]]["frames"]))
+        )
+        switched |= change is not None
+        for row in run.rows[first:]:
+            if row.get("frames") is not None and row["frames"] >= offset:
+                row[SINCE] = row["frames"] - offset
+    return switched

@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import statistics
 
+import numpy as np
+
 from sacrl.reporting import stats
+from sacrl.reporting.plots import curve
 from sacrl.reporting.runs import RETURN, Group, Run
-from sacrl.reporting.switch import RECOVERED, Switch, find_switch
+from sacrl.reporting.switch import RECOVERED, SINCE, Switch, find_switch
+
+SINCE_POINTS = 5  # columns of the equal-frames table
 
 LOWER_IS_BETTER = ("distance", "error", "loss", "cost")
 BEST_RULE = (
@@ -125,3 +130,32 @@ def switch_marks(found: list[Switch]) -> dict[str, float]:
     if episodes:
         marks["episodes"] = statistics.median(episodes)
     return marks
+
+
+def since_switch_table(groups: list[Group]):
+    """Each group's evaluation return at the same frames since the switch (a run that never
+    switched: since its start), mean and 95% interval over its seeds, at ``SINCE_POINTS``
+    evaluation points spread over the range every run has. None without such runs."""
+    curves = {
+        g.label: [c for r in g.runs if (c := curve(r, RETURN, SINCE))[0].size] for g in groups
+    }
+    curves = {label: cs for label, cs in curves.items() if cs}
+    every = [c for cs in curves.values() for c in cs]
+    if not every:
+        return None
+    lo, hi = stats.common_range(every)
+    spacing = float(
+        np.median(np.concatenate([np.diff(x) for x, _ in every if x.size > 1] or [[1.0]]))
+    )
+    points = sorted({spacing * round(p / spacing) for p in np.linspace(lo, hi, SINCE_POINTS)})
+    points = [p for p in points if lo <= p <= hi]
+    head = ["group", *(f"{p:.0f} frames since" for p in points)]
+    rows, records = [], []
+    for label, cs in curves.items():
+        cells = []
+        for p in points:
+            s = stats.summary([float(np.interp(p, x, y)) for x, y in cs])
+            cells.append(f"{s['mean']:.1f} [{s['ci_low']:.1f}, {s['ci_high']:.1f}] (n={s['n']})")
+            records.append({"group": label, "frames_since_switch": p, **s})
+        rows.append([label, *cells])
+    return head, rows, records
