@@ -122,6 +122,15 @@ def test_groups_finals_iqm_and_left_out_runs(tmp_path):
     assert "boom" in why["bad"]
     text = (tmp_path / "out" / "report.md").read_text()
     assert "Runs left out" in text and "boom" in text
+    # --unfinished: the run still going counts as it stands (its last evaluation, 1.0 at
+    # frame 500); the failed one stays out
+    assert main([str(tmp_path), "--out", str(tmp_path / "partial"), "--unfinished"]) == 0
+    record = json.loads((tmp_path / "partial" / "report.json").read_text())
+    td3 = {g["group"]: g for g in record["groups"]}["td3 on ant"]
+    assert td3["n"] == 2 and td3["mean"] == pytest.approx(1.5) and td3["frames"] == [500, 1000]
+    assert [r["run"].rsplit("/", 1)[-1] for r in record["left_out"]] == ["bad"]
+    assert [u.rsplit("/", 1)[-1] for u in record["unfinished"]] == ["dead"]
+    assert "dead (seed 3): frame 500 of 1000" in (tmp_path / "partial" / "report.md").read_text()
 
 
 def test_leg_switch_drop_and_recovery(tmp_path):

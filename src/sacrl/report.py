@@ -45,16 +45,20 @@ TRAIN_CAPTION = (
 )
 
 
-def make_report(folders: list[str | Path], out: str | Path, x: str = "frames") -> dict:
+def make_report(
+    folders: list[str | Path], out: str | Path, x: str = "frames", unfinished: bool = False
+) -> dict:
     """Write the report of ``folders`` into ``out``, curves against ``x`` (``frames`` or
-    ``episodes``) and wall time; returns what it computed."""
+    ``episodes``) and wall time; returns what it computed. ``unfinished``: runs that have
+    not reached their budget (still running, or stopped) count as they stand."""
     if x not in X_AXES:
         raise ValueError(f"x must be one of {', '.join(X_AXES)}, not {x!r}")
     runs = find_runs(folders)
     if not runs:
         raise FileNotFoundError(f"no run folders under {', '.join(map(str, folders))}")
-    done = [r for r in runs if r.problem() is None]
-    left_out = [r for r in runs if r.problem() is not None]
+    partial = [r for r in runs if unfinished and (r.verdict() or ("",))[0] == "unfinished"]
+    done = [r for r in runs if r.problem() is None or r in partial]
+    left_out = [r for r in runs if r not in done]
     groups, shared = group_runs(done)
     check_seeds(groups)
     out = Path(out)
@@ -62,11 +66,25 @@ def make_report(folders: list[str | Path], out: str | Path, x: str = "frames") -
     doc = Document("sacrl report")
     doc.text(
         f"{len(runs)} run folders under {', '.join(map(str, folders))}: "
+        f"{len(done) - len(partial)} finished, {len(partial)} unfinished counted as they "
+        f"stand, in {len(groups)} groups; {len(left_out)} left out."
+        if partial
+        else f"{len(runs)} run folders under {', '.join(map(str, folders))}: "
         f"{len(done)} finished in {len(groups)} groups, {len(left_out)} left out."
     )
+    if partial:
+        doc.text(
+            "Unfinished runs, counted at their last row: "
+            + "; ".join(
+                f"{r.path.name} (seed {r.seed}): frame {r.frames} of {r.total_frames}"
+                for r in partial
+            )  # fmt: skip
+            + ". Their final values are their latest, not their budget's."
+        )
     if shared:
         doc.text("Overrides shared by every group: " + " ".join(shared))
     record: dict = {"groups": [], "left_out": [], "switches": [], "since_switch": []}
+    record["unfinished"] = [str(r.path) for r in partial]
     if groups:
         record.update(group_sections(doc, groups, out, x))
     if left_out:
@@ -168,10 +186,16 @@ def main(argv: list[str] | None = None) -> int:
         default="frames",
         help="draw the curves against env frames or training episodes (default: frames)",
     )
+    p.add_argument(
+        "--unfinished",
+        action="store_true",
+        help="count runs that have not reached their budget (still running, or stopped) "
+        "as they stand, instead of leaving them out",
+    )
     args = p.parse_args(argv)
     out = Path(args.out or args.folders[0])
     try:
-        record = make_report(args.folders, out, args.x)
+        record = make_report(args.folders, out, args.x, args.unfinished)
     except (FileNotFoundError, DuplicateSeedError) as err:
         print(f"sacrl.report: error: {err}", file=sys.stderr)
         return 2
