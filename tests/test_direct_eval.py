@@ -1,16 +1,18 @@
 """The evaluation steps make_env's gymnasium env directly instead of through TorchRL's rollout:
 the same numbers, every statistic and info key equal, for every native algorithm's policy on
-every env; other policies still go through the rollout."""
+every env; other policies still go through the rollout. Where the env has a ``step_many``,
+its episodes run side by side, to the numbers of one after another."""
 
 from __future__ import annotations
 
 import pytest
 import torch
 from hydra.utils import instantiate
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from sacrl import evaluation
 from sacrl.algos import SeedView
-from sacrl.envs import make_env
+from sacrl.envs import call_unwrapped, make_env
 from sacrl.evaluation import evaluate, steps_directly
 from tests.conftest import make_cfg
 from tests.helpers import ENVS, OPTIONAL_ENVS
@@ -73,3 +75,79 @@ def test_direct_evaluation_of_the_es_mean_policy(monkeypatch, env_name):
     assert steps_directly(env, policy)
     direct, rollout = both_paths(monkeypatch, env, policy, cfg.env.get("info_keys"))
     assert direct == rollout
+
+
+def one_after_another(monkeypatch, env, policy, info_keys, episodes=4) -> dict:
+    with monkeypatch.context() as m:
+        m.setattr(evaluation, "lockstep_episodes", lambda *a: None)
+        return evaluate(env, policy, episodes=episodes, seed=5, info_keys=info_keys)
+
+
+def side_by_side(monkeypatch, env, policy, info_keys, episodes=4) -> dict:
+    taken = []
+    lockstep = evaluation.lockstep_episodes
+
+    def spy(*a):
+        taken.append(lockstep(*a))
+        return taken[-1]
+
+    with monkeypatch.context() as m:
+        m.setattr(evaluation, "lockstep_episodes", spy)
+        stats = evaluate(env, policy, episodes=episodes, seed=5, info_keys=info_keys)
+    assert taken and taken[0] is not None  # the episodes did run side by side
+    return stats
+
+
+@pytest.mark.parametrize(
+    "env_name, overrides",
+    [
+        ("reacher", ["env.kwargs.tolerance=0.15"]),  # some episodes end early, some run out
+        ("ant", []),
+        ("ant_3leg", []),
+        ("stairs", []),
+    ],
+)
+@pytest.mark.parametrize("algo", NATIVE)
+def test_episodes_side_by_side_give_the_one_after_another_numbers(
+    monkeypatch, algo, env_name, overrides
+):
+    """``lockstep_episodes``: every statistic and info key as the episodes one at a time."""
+    cfg, env, policy = policy_of(algo, env_name, *overrides)
+    keys = cfg.env.get("info_keys")
+    lockstep = side_by_side(monkeypatch, env, policy, keys)
+    assert lockstep == one_after_another(monkeypatch, env, policy, keys)
+    assert lockstep["eval/return_std"] > 0
+    if env_name == "reacher":
+        assert 1 < lockstep["eval/length_mean"] < 60  # ended at different steps
+
+
+def test_side_by_side_copies_follow_a_leg_switch_between_evaluations(monkeypatch):
+    """The episodes' envs are kept from one evaluation to the next; a leg disabled on the
+    eval env in between (as the switch does it) reaches them through each start state."""
+    cfg, env, policy = policy_of("sac", "ant")
+    four = side_by_side(monkeypatch, env, policy, None)
+    call_unwrapped(env, "set_disabled_legs", [1])
+    three = side_by_side(monkeypatch, env, policy, None)
+    assert three == one_after_another(monkeypatch, env, policy, None) and three != four
+    call_unwrapped(env, "set_disabled_legs", [])
+    assert side_by_side(monkeypatch, env, policy, None) == four
+
+
+def test_side_by_side_declines_where_rows_would_not_match_alone(monkeypatch):
+    """A host whose batched forward gave a row other numbers than alone: the check on the
+    start observations sees it, and the episodes run one after another."""
+    cfg, env, policy = policy_of("td3", "ant")
+    act = policy.module
+    rows = act.deterministic_rows
+
+    def off_when_shared(obs):
+        out = rows(obs)
+        return out + 1e-6 if obs.ndim == 2 and len(obs) > 2 else out
+
+    monkeypatch.setattr(act, "deterministic_rows", off_when_shared)
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        env.set_seed(5)
+        assert evaluation.lockstep_episodes(env, policy, 4, []) is None
+    assert evaluate(env, policy, episodes=4, seed=5) == one_after_another(
+        monkeypatch, env, policy, None
+    )

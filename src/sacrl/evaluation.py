@@ -7,8 +7,10 @@ at a trained policy is ``sacrl.evaluate``.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping
 
+import gymnasium as gym
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -16,7 +18,11 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import DoubleToFloat, GymEnv, RewardSum, StepCounter
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from sacrl.envs.batched import batched_step
+from sacrl.envs.snapshot import restore_gym, snapshot_gym
+
 MAX_EPISODE_STEPS = 100_000  # a safety net; episodes end through the env's own time limit
+_COPIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # gym env -> its copies
 REDUCTIONS = ("max", "min", "last")  # over the steps of one episode
 
 
@@ -96,16 +102,22 @@ def evaluate(
     start states (lower variance across points, and exact on resume). An env built by
     ``sacrl.envs.make_env`` with a policy of one module on ``observation`` is stepped
     directly (``direct_episode``: the same numbers as TorchRL's rollout, at a fraction of
-    its cost); any other pair goes through ``env.rollout``.
+    its cost), its episodes side by side where the env has a ``step_many`` and the policy
+    a ``deterministic_rows`` that gives its one-row numbers (``lockstep_episodes``); any
+    other pair goes through ``env.rollout``.
     """
     keys = dict(info_keys or {})
     env.set_seed(seed)
-    episode = direct_episode if steps_directly(env, policy) else rollout_episode
+    direct = steps_directly(env, policy)
     returns, lengths = [], []
     info = EpisodeInfo(keys)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
-        for _ in range(episodes):
-            episode_return, length, steps = episode(env, policy, list(keys))
+        results = lockstep_episodes(env, policy, episodes, list(keys)) if direct else None
+        if results is None:
+            env.set_seed(seed)  # lockstep declined: its resets are undone
+            episode = direct_episode if direct else rollout_episode
+            results = [episode(env, policy, list(keys)) for _ in range(episodes)]
+        for episode_return, length, steps in results:
             returns.append(episode_return)
             lengths.append(length)
             info.add(steps)
@@ -165,3 +177,75 @@ def direct_episode(env, policy, keys: list[str]) -> tuple[float, int, TensorDict
     nxt = {key: torch.tensor(np.array(v, dtype=np.float32)) for key, v in values.items()}
     steps = TensorDict({"next": {"done": torch.tensor(dones), **nxt}}, [len(dones)])
     return float(total), len(dones), steps
+
+
+def lockstep_episodes(env, policy, episodes: int, keys: list[str]):
+    """``direct_episode`` for every episode at once, or None where it cannot give the same
+    numbers (the caller then runs them one after another).
+
+    Each episode gets its own copy of the gymnasium env (kept for the next evaluation),
+    started in the state the sequential evaluation starts it in: the env reset once per
+    episode, each reset's state (``snapshot_gym``: MuJoCo data, disabled legs, the stairs'
+    counters) copied into that episode's env. Then per step one ``deterministic_rows``
+    forward over the live episodes and one ``step_many`` call. The evaluation's forward
+    computes every row alone (``policies.rows_of``), so a row's action does not depend on
+    how many rows share the call, where the host's batched kernel does not; that is
+    checked on the start observations at every row count the episodes can come down to,
+    and it declines if not."""
+    gym_env, act = env.base_env._env, policy.module
+    step_many = batched_step(type(gym_env.unwrapped))
+    if episodes < 2 or step_many is None or not hasattr(act, "deterministic_rows"):
+        return None
+    copies = _copies(gym_env, episodes)
+    starts = []
+    for copy in copies:
+        starts.append(gym_env.reset()[0])
+        restore_gym(copy, snapshot_gym(gym_env))
+    obs = torch.as_tensor(np.stack(starts)).to(torch.float32)
+    alone = torch.stack([act(row) for row in obs])
+    if not all(
+        torch.equal(act.deterministic_rows(obs[:n]), alone[:n]) for n in range(1, episodes + 1)
+    ):
+        return None
+    inner, limit = [c.unwrapped for c in copies], time_limit(gym_env)
+    totals = np.zeros(episodes, np.float32)
+    length = np.zeros(episodes, np.int64)
+    values = {k: [[] for _ in range(episodes)] for k in keys}
+    live = np.arange(episodes)
+    while live.size:
+        actions = act.deterministic_rows(obs[live]).numpy()
+        new_obs, reward, terminated, step_info = step_many([inner[i] for i in live], actions)
+        totals[live] = totals[live] + np.asarray(reward).astype(np.float32)
+        length[live] += 1
+        for key in keys:
+            got = np.asarray(step_info.get(key, np.zeros(live.size)), dtype=np.float32)
+            for j, i in enumerate(live):
+                values[key][i].append(got[j])
+        obs[live] = torch.as_tensor(new_obs).to(torch.float32)
+        live = live[~(np.asarray(terminated) | (length[live] >= limit))]
+    return [_episode_result(totals[i], length[i], values, i) for i in range(episodes)]
+
+
+def _episode_result(total, length: int, values: dict, i: int):
+    dones = torch.zeros(int(length), dtype=torch.bool)
+    dones[-1] = True
+    nxt = {k: torch.tensor(np.array(v[i], dtype=np.float32)) for k, v in values.items()}
+    return float(total), int(length), TensorDict({"next": {"done": dones, **nxt}}, [int(length)])
+
+
+def _copies(gym_env, n: int) -> list:
+    """``n`` copies of ``gym_env`` made from its spec (its id, arguments and time limit),
+    kept with it for its next evaluations."""
+    copies = _COPIES.setdefault(gym_env, [])
+    while len(copies) < n:
+        copies.append(gym.make(gym_env.spec))
+    return copies[:n]
+
+
+def time_limit(gym_env) -> int:
+    """The episode limit of ``gym_env``'s ``TimeLimit`` wrapper (or the safety net)."""
+    while isinstance(gym_env, gym.Wrapper):
+        if isinstance(gym_env, gym.wrappers.TimeLimit):
+            return int(gym_env._max_episode_steps)
+        gym_env = gym_env.env
+    return MAX_EPISODE_STEPS

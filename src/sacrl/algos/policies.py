@@ -68,9 +68,15 @@ class _SquashedGaussianAct(nn.Module):
     generator: torch.Generator | None = None  # None: the global RNG (see lagged_copy)
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        if exploration_type() != InteractionType.RANDOM:
+            return self.deterministic_rows(observation)
         loc, scale = gaussian_head(self.net(observation))
-        if exploration_type() == InteractionType.RANDOM:
-            loc = loc + scale * _normal_like(loc, self.generator)
+        loc = loc + scale * _normal_like(loc, self.generator)
+        return self.low + self.half_range * (torch.tanh(loc) + 1)
+
+    def deterministic_rows(self, observation: torch.Tensor) -> torch.Tensor:
+        """The evaluation's action, tanh(mu) on the bounds, each row from ``rows_of``."""
+        loc, _ = gaussian_head(rows_of(self.net, observation))
         return self.low + self.half_range * (torch.tanh(loc) + 1)
 
 
@@ -95,12 +101,16 @@ class _TanhExploreAct(nn.Module):
 
     generator: torch.Generator | None = None  # None: the global RNG (see lagged_copy)
 
+    def deterministic_rows(self, observation: torch.Tensor) -> torch.Tensor:
+        """The evaluation's action, mid + half tanh(net(obs)), each row from ``rows_of``."""
+        return self.mid + self.span * torch.tanh(rows_of(self.net, observation))
+
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
+        if exploration_type() != InteractionType.RANDOM:
+            return self.deterministic_rows(observation)
         action = self.mid + self.span * torch.tanh(self.net(observation))
-        if exploration_type() == InteractionType.RANDOM:
-            noise = self.noise_std * _normal_like(action, self.generator)
-            action = (action + noise).clamp(self.low, self.high)
-        return action
+        noise = self.noise_std * _normal_like(action, self.generator)
+        return (action + noise).clamp(self.low, self.high)
 
 
 def tanh_exploration_policy(net: nn.Module, low, high, sigma: float, max_val: float):
@@ -110,6 +120,18 @@ def tanh_exploration_policy(net: nn.Module, low, high, sigma: float, max_val: fl
     mid, half_range = (high + low) / 2, (high - low) / 2
     act = _TanhExploreAct(net, mid, max_val * half_range, float(sigma) * half_range, low, high)
     return TensorDictModule(act, in_keys=["observation"], out_keys=["action"])
+
+
+def rows_of(net: nn.Module, observation: torch.Tensor) -> torch.Tensor:
+    """The net's output for observation [..., in], every row through the net's ``rows``
+    (a ``Member``'s one-row matmuls in one call) where it has them: so one evaluation
+    episode, stepped alone or beside others (``sacrl.evaluation.lockstep_episodes``), gets
+    the same numbers. The collector's exploring forward keeps the net's own ``forward``."""
+    rows = getattr(net, "rows", None)
+    if rows is None:
+        return net(observation)
+    out = rows(observation.reshape(-1, observation.shape[-1]))
+    return out.reshape(*observation.shape[:-1], out.shape[-1])
 
 
 def _normal_like(x: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:

@@ -183,6 +183,13 @@ def _batched_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.
     return torch.baddbmm(b, x, w.transpose(1, 2))
 
 
+def _rows_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """x [N, 1, in], one member's w [out, in] and b [out]: each row a one-row matmul, all
+    of them in one ``baddbmm`` (the weights expanded over the rows, not copied)."""
+    n = x.shape[0]
+    return torch.baddbmm(b.view(1, 1, -1).expand(n, 1, -1), x, w.t().expand(n, -1, -1))
+
+
 def _layers(linear, layers, x: torch.Tensor, fp32_out: bool) -> torch.Tensor:
     *hidden, (w_out, b_out) = layers
     for w, b in hidden:
@@ -206,6 +213,14 @@ class Member(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return _layers(F.linear, self.layers, obs, self.fp32_out)
+
+    def rows(self, obs: torch.Tensor) -> torch.Tensor:
+        """obs [N, in] -> [N, out], each row as its own one-row matmul (``_rows_linear``),
+        all in one call per layer: a row's numbers do not depend on N (a plain [N, in]
+        matmul's do: MKL blocks it otherwise), so the evaluation can step its episodes
+        side by side (``sacrl.evaluation``). Not ``forward``'s numbers (a one-row
+        ``F.linear`` is a matrix-vector product, summed in another order)."""
+        return _layers(_rows_linear, self.layers, obs.unsqueeze(1), self.fp32_out).squeeze(1)
 
     def __getstate__(self) -> dict:
         """Pickled (sent to an evaluation process): a copy of this seed's weights as they

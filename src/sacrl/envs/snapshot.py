@@ -28,7 +28,15 @@ def _wrappers(env):
 
 def snapshot(torchrl_env) -> dict | None:
     """The env's state, or None when it cannot be captured (resume then starts a new episode)."""
-    gym_env = _gym_env(torchrl_env)
+    return snapshot_gym(_gym_env(torchrl_env))
+
+
+def restore(torchrl_env, state: dict) -> None:
+    restore_gym(_gym_env(torchrl_env), state)
+
+
+def snapshot_gym(gym_env) -> dict | None:
+    """``snapshot`` of a gymnasium env (its wrappers' step counters included)."""
     inner = gym_env.unwrapped
     if hasattr(inner, "get_snapshot"):
         core = inner.get_snapshot()
@@ -41,8 +49,7 @@ def snapshot(torchrl_env) -> dict | None:
     return {"core": core, "elapsed": elapsed, "np_random": rng}
 
 
-def restore(torchrl_env, state: dict) -> None:
-    gym_env = _gym_env(torchrl_env)
+def restore_gym(gym_env, state: dict) -> None:
     inner = gym_env.unwrapped
     if hasattr(inner, "set_snapshot"):
         inner.set_snapshot(state["core"])

@@ -29,7 +29,7 @@ import gymnasium as gym
 import numpy as np
 
 from sacrl.algos.es import Generation, PolicySpec, normalise
-from sacrl.envs.batched import StepsMany
+from sacrl.envs.batched import batched_step
 from sacrl.errors import MissingDependency
 from sacrl.loops.common import die_with_parent
 
@@ -153,13 +153,6 @@ class SliceWorker:
     def close(self) -> None:
         for env in self.envs:
             env.close()
-
-
-def batched_step(env_cls: type):
-    """The env class's ``step_many(envs, actions)`` if the ``step`` in use is ``StepsMany``'s
-    (``step_many`` on one env), else None: a subclass that overrides ``step`` keeps its step."""
-    owner = next(c for c in env_cls.__mro__ if "step" in vars(c))
-    return env_cls.step_many if owner is StepsMany else None
 
 
 def slices(n: int, parts: int) -> list[range]:
