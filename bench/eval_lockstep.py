@@ -13,20 +13,14 @@ repeat's statistics equal with ``==`` (the tests check it too, tests/test_direct
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import sys
 import time
 
-import torch
 from _common import host, write_results  # bench/, the script's own folder
-from hydra import compose, initialize_config_dir
-from hydra.utils import instantiate
+from eval_rate import arguments, env_and_policy
 
 from sacrl import evaluation
-from sacrl.algos import SeedView
-from sacrl.app import config_dir
-from sacrl.envs import make_env
 
 
 def one_evaluation(env, policy, episodes: int, way: str) -> tuple[float, dict]:
@@ -43,25 +37,11 @@ def one_evaluation(env, policy, episodes: int, way: str) -> tuple[float, dict]:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--envs", nargs="+", default=["reacher", "ant"])
-    p.add_argument("--algos", nargs="+", default=["sac", "td3"])
-    p.add_argument("--episodes", type=int, default=10)
-    p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--name", default="eval_lockstep")
-    p.add_argument("--note", default="", help="what else ran on the host")
-    args = p.parse_args()
-    torch.set_num_threads(args.threads)
+    args = arguments(__doc__, "eval_lockstep")
     rows, start = [], time.time()
     for env_name in args.envs:
         for algo in args.algos:
-            with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
-                cfg = compose("config", overrides=[f"algo={algo}", f"env={env_name}"])
-            env = make_env(cfg.env, seed=0)
-            torch.manual_seed(0)
-            agent = instantiate(cfg.algo, _convert_="all")(env, device="cpu")
-            policy = SeedView(agent, 0).policy  # what the loop's evaluation gets
+            env, policy = env_and_policy(env_name, algo)
             one_evaluation(env, policy, args.episodes, "lockstep")  # builds the env copies
             ms = {"sequential": [], "lockstep": []}
             identical = True

@@ -1,7 +1,9 @@
 """What one evaluation costs: ``sacrl.evaluation.evaluate`` stepping make_env's gymnasium env
 directly against the same evaluation through TorchRL's ``env.rollout`` (the path before),
 alternated in one process on the same policy, env and seed. Both give the same numbers
-(tests/test_direct_eval.py); this measures milliseconds per evaluation step.
+(tests/test_direct_eval.py); this measures milliseconds per evaluation step. The direct
+path runs the episodes side by side where it can (``lockstep_episodes``); eval_lockstep.py
+sets that against one episode after another.
 
     python bench/eval_rate.py --envs reacher ant --algos sac td3 --repeats 5
 """
@@ -37,26 +39,38 @@ def one_evaluation(env, policy, episodes: int, direct: bool) -> tuple[float, int
     return seconds, round(stats["eval/length_mean"] * episodes), stats
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def arguments(doc: str, name: str) -> argparse.Namespace:
+    """The settings of an evaluation-cost measurement (here and in eval_lockstep.py)."""
+    p = argparse.ArgumentParser(description=doc.splitlines()[0])
     p.add_argument("--envs", nargs="+", default=["reacher", "ant"])
     p.add_argument("--algos", nargs="+", default=["sac", "td3"])
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--name", default="eval_rate")
+    p.add_argument("--name", default=name)
     p.add_argument("--note", default="", help="what else ran on the host")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
+    return args
+
+
+def env_and_policy(env_name: str, algo: str):
+    """The eval env and the policy a run's evaluation gets: the algo's default networks at
+    their initial weights (seed 0)."""
+    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+        cfg = compose("config", overrides=[f"algo={algo}", f"env={env_name}"])
+    env = make_env(cfg.env, seed=0)
+    torch.manual_seed(0)
+    agent = instantiate(cfg.algo, _convert_="all")(env, device="cpu")
+    return env, SeedView(agent, 0).policy
+
+
+def main() -> None:
+    args = arguments(__doc__, "eval_rate")
     rows, start = [], time.time()
     for env_name in args.envs:
         for algo in args.algos:
-            with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
-                cfg = compose("config", overrides=[f"algo={algo}", f"env={env_name}"])
-            env = make_env(cfg.env, seed=0)
-            torch.manual_seed(0)
-            agent = instantiate(cfg.algo, _convert_="all")(env, device="cpu")
-            policy = SeedView(agent, 0).policy  # what the loop's evaluation gets
+            env, policy = env_and_policy(env_name, algo)
             ms = {"rollout": [], "direct": []}
             for repeat in range(args.repeats):
                 order = ("rollout", "direct") if repeat % 2 == 0 else ("direct", "rollout")
