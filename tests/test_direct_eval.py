@@ -94,8 +94,21 @@ def side_by_side(monkeypatch, env, policy, info_keys, episodes=4) -> dict:
     with monkeypatch.context() as m:
         m.setattr(evaluation, "lockstep_episodes", spy)
         stats = evaluate(env, policy, episodes=episodes, seed=5, info_keys=info_keys)
-    assert taken and taken[0] is not None  # the episodes did run side by side
+    assert taken
+    if taken[0] is None and not rows_alone_on_this_host(env, policy.module):
+        pytest.skip("this host's batched matmul gives a row other bits beside other rows: "
+                    "the evaluation declines to run side by side (tested below)")  # fmt: skip
+    assert taken[0] is not None  # the episodes did run side by side
     return stats
+
+
+def rows_alone_on_this_host(env, act, rows: int = 10) -> bool:
+    """Whether the deterministic forward gives every row of a batch its one-row numbers
+    here (what ``lockstep_episodes`` checks before it steps side by side)."""
+    obs = torch.randn(rows, env.observation_spec["observation"].shape[-1])
+    with torch.no_grad():
+        alone = torch.stack([act.deterministic_rows(row[None])[0] for row in obs])
+        return all(torch.equal(act.deterministic_rows(obs[:n]), alone[:n]) for n in range(1, rows))
 
 
 @pytest.mark.parametrize(
