@@ -104,6 +104,7 @@ def test_a_stop_with_a_batch_collected_ahead_resumes_exactly(tmp_path):
     assert same_params(split, whole)
 
 
+@pytest.mark.slow  # about 40-50 s; CI runs it with the slow tests
 def test_a_lagged_run_killed_with_kill_9_resumes_exactly(tmp_path):
     run, whole = tmp_path / "run", tmp_path / "whole"
     common = ["offpolicy.collect_overlap=true", "eval_every=100"]

@@ -60,7 +60,10 @@ def assert_same_run(inline: Path, child: Path) -> None:
     assert last_a["best_return"] == last_b["best_return"] > -float("inf")
 
 
-@pytest.mark.parametrize("case", list(CASES))
+# the TorchRL actor's case (about 20 s) runs with the slow tests
+@pytest.mark.parametrize(
+    "case", [pytest.param(c, marks=pytest.mark.slow) if c == "torchrl-sac" else c for c in CASES]
+)
 def test_the_evaluation_process_gives_the_in_process_numbers(case, tmp_path):
     inline, child = both(tmp_path, *CASES[case])
     assert_same_run(inline, child)
@@ -126,6 +129,7 @@ def alive(pid: int) -> bool:
     return state != "Z"
 
 
+@pytest.mark.slow  # about 40-50 s; CI runs it with the slow tests
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads /proc")
 def test_a_kill_9_takes_the_evaluation_process_along_and_the_run_resumes_exactly(tmp_path):
     run, whole = tmp_path / "run", tmp_path / "whole"

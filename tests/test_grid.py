@@ -86,6 +86,7 @@ def _overrides(run_dir: Path) -> str:
     return (run_dir / ".hydra" / "overrides.yaml").read_text().replace("- ", "")
 
 
+@pytest.mark.slow  # about 25 s; CI runs it with the slow tests
 def test_joblib_grid_runs_in_parallel_with_the_cores_split(tmp_path):
     out = sacrl(
         "-m",
@@ -125,6 +126,7 @@ def test_a_failed_member_is_recorded_and_the_others_finish(tmp_path):
     assert "offpolicy.batch_size=0" in (tmp_path / "report" / "report.md").read_text()
 
 
+@pytest.mark.slow  # about 20 s; CI runs it with the slow tests
 def test_wandb_grid_leaves_one_offline_run_per_member(tmp_path):
     out = sacrl(
         "-m",

@@ -42,7 +42,7 @@ def test_same_seed_gives_identical_metrics(tmp_path):
     assert rows(c) != rows(a)
 
 
-@pytest.mark.parametrize("env", ["reacher", "ant"])
+@pytest.mark.parametrize("env", ["reacher", pytest.param("ant", marks=pytest.mark.slow)])
 def test_resume_continues_exactly(env, tmp_path):
     """N frames + resume + N frames == 2N frames: parameters and every log point.
 

@@ -174,9 +174,7 @@ def direct_episode(env, policy, keys: list[str]) -> tuple[float, int, TensorDict
         dones.append(done)
         if done:
             break
-    nxt = {key: torch.tensor(np.array(v, dtype=np.float32)) for key, v in values.items()}
-    steps = TensorDict({"next": {"done": torch.tensor(dones), **nxt}}, [len(dones)])
-    return float(total), len(dones), steps
+    return float(total), len(dones), _steps(torch.tensor(dones), values)
 
 
 def lockstep_episodes(env, policy, episodes: int, keys: list[str]):
@@ -229,8 +227,13 @@ def lockstep_episodes(env, policy, episodes: int, keys: list[str]):
 def _episode_result(total, length: int, values: dict, i: int):
     dones = torch.zeros(int(length), dtype=torch.bool)
     dones[-1] = True
-    nxt = {k: torch.tensor(np.array(v[i], dtype=np.float32)) for k, v in values.items()}
-    return float(total), int(length), TensorDict({"next": {"done": dones, **nxt}}, [int(length)])
+    return float(total), int(length), _steps(dones, {k: v[i] for k, v in values.items()})
+
+
+def _steps(dones: torch.Tensor, values: dict) -> TensorDictBase:
+    """An episode's per-step record: its done flags and each info key's float32 values."""
+    nxt = {key: torch.tensor(np.array(v, dtype=np.float32)) for key, v in values.items()}
+    return TensorDict({"next": {"done": dones, **nxt}}, [len(dones)])
 
 
 def _copies(gym_env, n: int) -> list:

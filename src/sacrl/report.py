@@ -64,13 +64,12 @@ def make_report(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     doc = Document("sacrl report")
+    counted = f"{len(done) - len(partial)} finished"
+    if partial:
+        counted += f", {len(partial)} unfinished counted as they stand,"
     doc.text(
-        f"{len(runs)} run folders under {', '.join(map(str, folders))}: "
-        f"{len(done) - len(partial)} finished, {len(partial)} unfinished counted as they "
-        f"stand, in {len(groups)} groups; {len(left_out)} left out."
-        if partial
-        else f"{len(runs)} run folders under {', '.join(map(str, folders))}: "
-        f"{len(done)} finished in {len(groups)} groups, {len(left_out)} left out."
+        f"{len(runs)} run folders under {', '.join(map(str, folders))}: {counted} in "
+        f"{len(groups)} groups, {len(left_out)} left out."
     )
     if partial:
         doc.text(
