@@ -85,7 +85,7 @@ class SeedAlgo:
             out = self.losses(*tensors)
         torch._foreach_zero_(self.grads)  # in place: the parameters' grads are views
         sum(out[term] for term in terms).sum().backward()
-        self.optimizer.step()
+        adam_step(self.optimizer)
         with torch.no_grad():
             target.flat.data.lerp_(online.flat.data, self.tau)
         return torch.stack([out[key].detach() for key in self.keys], -1)
@@ -101,6 +101,30 @@ class SeedAlgo:
             part.load_seed_state(k, state[key])
         for key, (opt, flats) in self.optimizers.items():
             load_adam_seed_state(opt, flats, k, state[key], replace=self.seeds == 1)
+
+
+def adam_step(opt: torch.optim.Adam) -> None:
+    """``opt.step()`` of a ``SeedAlgo.adam`` (fused, one flat buffer a group, no AMSGrad,
+    grad scaling or decoupled weight decay): the same fused kernel call per group with the
+    same arguments, so the same numbers, without ``Optimizer.step``'s bookkeeping around it
+    (about 0.3 ms a step on the 2-core hosts, 3-4% of an update). Its state is the
+    optimiser's own, initialised as Adam initialises it, so checkpoints are unchanged."""
+    with torch.no_grad():
+        for group in opt.param_groups:
+            (param,) = group["params"]
+            state = opt.state[param]
+            if not state:
+                state["step"] = torch.zeros((), dtype=torch.float32, device=param.device)
+                for m in MOMENTS:
+                    state[m] = torch.zeros_like(param, memory_format=torch.preserve_format)
+            state["step"].add_(1)
+            beta1, beta2 = group["betas"]
+            torch._fused_adam_(
+                [param], [param.grad], [state["exp_avg"]], [state["exp_avg_sq"]], [],
+                [state["step"]], amsgrad=False, lr=group["lr"], beta1=beta1, beta2=beta2,
+                weight_decay=group["weight_decay"], eps=group["eps"], maximize=False,
+                grad_scale=None, found_inf=None,
+            )  # fmt: skip
 
 
 def adam_seed_state(opt: torch.optim.Adam, flats: list[Flat], k: int) -> dict:

@@ -10,7 +10,11 @@ gradients and moments alike, in the layout a lone run saves (``seed_flat``).
 Weights are stored [n, out, in], as ``nn.Linear`` stores them: MKL's batched matmul with the
 transposed view is about twice as fast for the narrow output layer (256 -> 1) as with an
 [n, in, out] tensor, and no slower for the others (``bench/results/update_rate.md``). With
-one member the forward is ``nn.Linear``'s (``forward``).
+one member the forward is ``nn.Linear``'s (``forward``); with more, the activations run
+features first ([n, features, B]), so each layer is ``w h + b`` and its weight gradient
+``g h^T`` comes out in the weight's own layout (the [n, B, features] form's weight gradient
+came out transposed, and all three of a mid layer's batched matmuls ran about 1.2x longer
+on the 2-core EPYC hosts; ``bench/results/update_rate_layout_epyc.md``).
 """
 
 from __future__ import annotations
@@ -176,11 +180,13 @@ def forward(layers, x: torch.Tensor, fp32_out: bool = True) -> torch.Tensor:
     if len(x) == 1:
         layers = [(w.squeeze(0), b.view(b.shape[-1])) for w, b in layers]
         return _layers(F.linear, layers, x[0], fp32_out).unsqueeze(0)
-    return _layers(_batched_linear, layers, x, fp32_out)
+    return _layers(_features_first, layers, x.transpose(1, 2), fp32_out).transpose(1, 2)
 
 
-def _batched_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    return torch.baddbmm(b, x, w.transpose(1, 2))
+def _features_first(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """h [n, in, B] -> w h + b [n, out, B]: activations features first, so each weight's
+    gradient (g h^T) comes out in its own [n, out, in] layout."""
+    return torch.baddbmm(b.transpose(1, 2), w, h)
 
 
 def _rows_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -193,7 +199,7 @@ def _rows_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Ten
 def _layers(linear, layers, x: torch.Tensor, fp32_out: bool) -> torch.Tensor:
     *hidden, (w_out, b_out) = layers
     for w, b in hidden:
-        x = torch.relu(linear(x, w, b))
+        x = torch.relu_(linear(x, w, b))  # in place: the product is not needed again
     if not fp32_out or not torch.is_autocast_enabled(x.device.type):  # no context to enter
         return linear(x, w_out, b_out)
     with torch.autocast(x.device.type, enabled=False):

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import torch
 
-from sacrl.algos.base import SeedAlgo, legacy_factory
+from sacrl.algos.base import SeedAlgo, adam_step, legacy_factory
 from sacrl.algos.policies import tanh_exploration_policy
 from sacrl.algos.stack import Member, StackedMLP
 
@@ -109,7 +109,7 @@ class TD3(SeedAlgo):
             loss = self.critic_loss(obs, act, reward, next_obs, terminated, noise)
         self.q.flat.data.grad.zero_()
         loss.sum().backward()
-        self.critic_optimizer.step()
+        adam_step(self.critic_optimizer)
         return loss.detach()
 
     def update_actor(self, obs: torch.Tensor) -> torch.Tensor:
@@ -117,7 +117,7 @@ class TD3(SeedAlgo):
             loss = self.actor_loss(obs)
         self.actor.flat.data.grad.zero_()
         loss.sum().backward()
-        self.actor_optimizer.step()
+        adam_step(self.actor_optimizer)
         return loss.detach()
 
     def update_targets(self) -> None:
