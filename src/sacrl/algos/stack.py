@@ -12,9 +12,10 @@ transposed view is about twice as fast for the narrow output layer (256 -> 1) as
 [n, in, out] tensor, and no slower for the others (``bench/results/update_rate.md``). With
 one member the forward is ``nn.Linear``'s (``forward``); with more, the activations run
 features first ([n, features, B]), so each layer is ``w h + b`` and its weight gradient
-``g h^T`` comes out in the weight's own layout (the [n, B, features] form's weight gradient
-came out transposed, and all three of a mid layer's batched matmuls ran about 1.2x longer
-on the 2-core EPYC hosts; ``bench/results/update_rate_layout_epyc.md``).
+``g h^T`` comes out in the weight's own layout (the [n, B, features] form's came out
+transposed, to be added into the gradient buffer so). The matmuls alone take about as long
+either way (``bench/results/matmul_layout_epyc.md``); the update measured 0-7% faster
+(``bench/results/update_parts_ab_epyc.md``).
 """
 
 from __future__ import annotations
