@@ -1,10 +1,12 @@
 """The three batched matmuls of a stacked layer in the two activation layouts, in isolation.
 
-Batch-first (activations [n, B, in], the stacked forward before bd3f38b): forward
-baddbmm(b, x, w^T), input gradient g w, weight gradient x^T g (the transpose of the weight's
-layout). Features-first ([n, in, B], since bd3f38b): forward baddbmm(b, w, h), input
-gradient w^T g, weight gradient g h^T (the weight's own layout). Microseconds a call, the
-fastest of three windows, each way in turn.
+Batch-first (activations [n, B, in], the stacked forward's): forward baddbmm(b, x, w^T),
+input gradient g w, weight gradient x^T g (the transpose of the weight's layout).
+Features-first ([n, in, B], tried in bd3f38b and taken out again: a seed group's seed
+drifted from its lone run): forward baddbmm(b, w, h), input gradient w^T g, weight gradient
+g h^T (the weight's own layout). Microseconds a call: each round times every op both ways
+(the order flipped every round); the table quotes the medians over rounds of each way and
+of the rounds' ratios.
 
     python bench/matmul_layout.py --note 'the study runs paused'
 """

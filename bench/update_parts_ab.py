@@ -1,12 +1,16 @@
-"""The update before and after bd3f38b's three changes, measured in one process.
+"""The update with and without its two bit-identical savings, measured in one process.
 
-bd3f38b changed the update in three ways: the stacked forward's activations features first
-(``stack.forward``; numbers differ in the last bits), ReLU in place and Adam's fused kernel
-called directly (``base.adam_step``; both the same numbers). This script keeps the previous
-forward, ReLU and ``Optimizer.step`` call here and swaps them in and out of one agent in one
-process, chunk by chunk (the order flipped each round), so both sides see the same host:
-this host's speed moves by tens of percent between windows and between processes. The
-table quotes the median chunk rate of each side and the median of the rounds' ratios.
+ReLU in place (``stack._layers``) and Adam's fused kernel called directly
+(``base.adam_step``) give the same numbers as the out-of-place ReLU and ``Optimizer.step``
+they replaced. This script keeps those two here and swaps them in and out of one agent in
+one process, chunk by chunk (the order flipped each round), so both sides see the same
+host: this host's speed moves by tens of percent between windows and between processes.
+The table quotes the median chunk rate of each side and the median of the rounds' ratios.
+
+(``update_parts_ab_layout_epyc.md`` is this script's earlier form, at f0b0b64, which also
+undid a features-first activation layout of the stacked forward: up to 7% faster in the
+update, but a seed group's seed then drifted from its lone run beyond rounding
+(``tests/test_seed_group.py``), so the layout was taken back out.)
 
     python bench/update_parts_ab.py --rounds 16 --note 'the study runs paused'
 """
@@ -19,7 +23,6 @@ import sys
 import time
 
 import torch
-import torch.nn.functional as F
 from _common import host, write_results  # bench/, the script's own folder
 from update_rate import random_batch, update
 
@@ -29,31 +32,27 @@ import sacrl.algos.td3 as td3
 
 
 def old_layers(linear, layers, x, fp32_out):
-    """``stack._layers`` before bd3f38b (out-of-place ReLU), for fp32 updates."""
+    """``stack._layers`` with the ReLU out of place, as before bd3f38b (fp32 updates)."""
     *hidden, (w_out, b_out) = layers
     for w, b in hidden:
         x = torch.relu(linear(x, w, b))
     return linear(x, w_out, b_out)
 
 
-def old_forward(layers, x, fp32_out=True):
-    """``stack.forward`` before bd3f38b: batched activations [n, B, features]."""
-    if len(x) == 1:
-        layers = [(w.squeeze(0), b.view(b.shape[-1])) for w, b in layers]
-        return stack._layers(F.linear, layers, x[0], fp32_out).unsqueeze(0)
-    return stack._layers(lambda h, w, b: torch.baddbmm(b, h, w.transpose(1, 2)), layers, x,
-                         fp32_out)  # fmt: skip
+def old_adam_step(opt) -> None:
+    opt.step()
 
 
-NEW = {"forward": stack.forward, "layers": stack._layers, "adam": base.adam_step}
-SIDES = {
-    "before": {"forward": old_forward, "layers": old_layers, "adam": lambda opt: opt.step()},
-    "layout only": {**NEW, "forward": old_forward},  # before: the old layout alone
+NEW = {"layers": stack._layers, "adam": base.adam_step}
+SIDES = {  # the update with these undone
+    "both": {"layers": old_layers, "adam": old_adam_step},
+    "ReLU in place": {**NEW, "layers": old_layers},
+    "Adam call": {**NEW, "adam": old_adam_step},
 }
 
 
 def use(parts: dict) -> None:
-    stack.forward, stack._layers = parts["forward"], parts["layers"]
+    stack._layers = parts["layers"]
     base.adam_step = td3.adam_step = parts["adam"]
 
 
@@ -114,9 +113,9 @@ def main() -> None:
         f"{args.threads}; {meta['date']}; batch {args.batch}, each algo's default networks, "
         f"K = 1; {args.rounds} rounds of {args.chunk} timed updates a side. {args.note}",
         "",
-        "`before`: all three changes undone; `layout only`: only the forward's layout undone.",
+        "`undone`: what the `before` side undoes (both savings, or one of them).",
         "",
-        "| env | algo | against | before (updates/s) | bd3f38b (updates/s) | median ratio |",
+        "| env | algo | undone | before (updates/s) | now (updates/s) | median ratio |",
         "|---|---|---|---|---|---|",
     ]
     for r in rows:

@@ -10,12 +10,7 @@ gradients and moments alike, in the layout a lone run saves (``seed_flat``).
 Weights are stored [n, out, in], as ``nn.Linear`` stores them: MKL's batched matmul with the
 transposed view is about twice as fast for the narrow output layer (256 -> 1) as with an
 [n, in, out] tensor, and no slower for the others (``bench/results/update_rate.md``). With
-one member the forward is ``nn.Linear``'s (``forward``); with more, the activations run
-features first ([n, features, B]), so each layer is ``w h + b`` and its weight gradient
-``g h^T`` comes out in the weight's own layout (the [n, B, features] form's came out
-transposed, to be added into the gradient buffer so). The matmuls alone take about as long
-either way (``bench/results/matmul_layout_epyc.md``); the update measured 0-7% faster
-(``bench/results/update_parts_ab_epyc.md``).
+one member the forward is ``nn.Linear``'s (``forward``).
 """
 
 from __future__ import annotations
@@ -181,13 +176,11 @@ def forward(layers, x: torch.Tensor, fp32_out: bool = True) -> torch.Tensor:
     if len(x) == 1:
         layers = [(w.squeeze(0), b.view(b.shape[-1])) for w, b in layers]
         return _layers(F.linear, layers, x[0], fp32_out).unsqueeze(0)
-    return _layers(_features_first, layers, x.transpose(1, 2), fp32_out).transpose(1, 2)
+    return _layers(_batched_linear, layers, x, fp32_out)
 
 
-def _features_first(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """h [n, in, B] -> w h + b [n, out, B]: activations features first, so each weight's
-    gradient (g h^T) comes out in its own [n, out, in] layout."""
-    return torch.baddbmm(b.transpose(1, 2), w, h)
+def _batched_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    return torch.baddbmm(b, x, w.transpose(1, 2))
 
 
 def _rows_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
