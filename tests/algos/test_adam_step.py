@@ -47,7 +47,7 @@ def test_adam_step_is_adams_own_step_bit_for_bit():
 
 def test_adam_step_goes_on_from_a_loaded_state():
     """A checkpoint written by either one continues the same under the other."""
-    ref, ref_opt = buffers(0), None
+    ref = buffers(0)
     ref_opt = adam(ref)
     train(ref, ref_opt, torch.optim.Adam.step, 3, seed=2)
     saved = copy.deepcopy((ref_opt.state_dict(), [p.detach().clone() for p in ref]))
