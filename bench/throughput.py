@@ -60,27 +60,20 @@ def sacrl_config(overrides: list[str]):
         return compose("config", overrides=overrides)
 
 
-def run_sb3(algo: str, env_id: str, warmup: int, frames: int, threads: int, extra=()) -> float:
+def sb3_model(algo: str, env_id: str, warmup: int, frames: int, threads: int, extra=()):
     """SB3's SAC or TD3 with the settings sacrl's run of the same overrides has: the gymnasium
     id its env config names, its hidden sizes, lr, gamma, tau (TD3: its exploration noise,
-    target smoothing and policy delay), batch 256, one update per frame."""
+    target smoothing and policy delay), batch 256, one update per frame, ``warmup`` random
+    frames first."""
     import gymnasium as gym
     import numpy as np
     import torch
     from stable_baselines3 import SAC, TD3
-    from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import NormalActionNoise
 
     torch.set_num_threads(threads)
     cfg = sacrl_config(sacrl_overrides(algo, env_id, warmup, frames, threads, extra))
     a = cfg.algo
-
-    class Clock(BaseCallback):
-        def _on_step(self) -> bool:
-            if self.num_timesteps == warmup:
-                self.t0 = time.perf_counter()
-            return True
-
     env = gym.make(cfg.env.id)
     kwargs = {"learning_rate": a.lr, "gamma": a.gamma, "tau": a.tau}
     if algo == "td3":  # SB3's TD3 explores only with an action_noise; sacrl's noise scales
@@ -92,7 +85,7 @@ def run_sb3(algo: str, env_id: str, warmup: int, frames: int, threads: int, extr
             target_noise_clip=a.noise_clip,
         )
     cls = TD3 if algo == "td3" else SAC  # SB3 has no SAC-V: its SAC is the reference
-    model = cls(
+    return cls(
         "MlpPolicy",
         env,
         batch_size=cfg.offpolicy.batch_size,
@@ -105,6 +98,19 @@ def run_sb3(algo: str, env_id: str, warmup: int, frames: int, threads: int, extr
         seed=0,
         **kwargs,
     )
+
+
+def run_sb3(algo: str, env_id: str, warmup: int, frames: int, threads: int, extra=()) -> float:
+    """``sb3_model``'s frames/s over the ``frames`` learning frames after its warm-up."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Clock(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps == warmup:
+                self.t0 = time.perf_counter()
+            return True
+
+    model = sb3_model(algo, env_id, warmup, frames, threads, extra)
     clock = Clock()
     model.learn(total_timesteps=warmup + frames, callback=clock)
     return frames / (time.perf_counter() - clock.t0)

@@ -1,0 +1,226 @@
+"""End to end, the update alone and Stable-Baselines3, interleaved in one process.
+
+``end_to_end.py`` measures each kind in a fresh process. On the 2-core EPYC hosts the same
+measurement spreads by up to 20% from one process to the next (update-only Reacher TD3:
+82.2 and 112.0 updates/s in one window), more than the margins of issue 19's targets, so
+each window missed a different cell. Here the four kinds share one process per env and
+algo, in chunks, their order rotated each round, and each round's ratios compare chunks
+taken a minute apart on the same process:
+
+- ``update``: the running agent's update (``update_rate.update``, as the loop calls it) on
+  one batch drawn from the run's replay buffer, ``--updates`` timed after 5 untimed; the
+  agent's state and the RNG are put back afterwards, so the run goes on as if it had not
+  happened.
+- ``sacrl``: the run's own loop (``OffPolicyLoop.run``) with evaluation off, for ``--frames``
+  frames: frames/s from the call to the moment its stop is granted (the checkpoint a stop
+  writes is outside).
+- ``sacrl_eval``: the same loop with the default evaluation (``eval_every=2500``, 10
+  episodes) for 2,500 frames, so the chunk holds exactly one evaluation, the default
+  schedule's share.
+- ``sb3``: Stable-Baselines3's SAC or TD3 with the same settings (``throughput.sb3_model``),
+  its ``learn`` continued for ``--sb3-frames`` frames: frames/s between the chunk's first
+  and last step callbacks.
+
+Both tools pass their 1,000 random frames and 500 learning frames before the first round.
+Every run is one process at ``--threads`` torch threads, batch 256, each algo's default
+networks, one update per frame, ``log_every`` and the evaluation at the defaults of
+``conf/config.yaml``. The tables quote each kind's median chunk rate and the median of the
+rounds' ratios.
+
+    python bench/end_to_end_ab.py --rounds 5 --note 'the study runs paused'
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import throughput as tp  # bench/, the script's own folder
+import torch
+from _common import host, write_results
+from end_to_end import GYM_ID, TARGETS, commit, nets
+from update_rate import update
+
+KINDS = ("update", "sacrl", "sacrl_eval", "sb3")
+EVAL_EVERY = 2500  # conf/config.yaml's eval_every
+WARMUP, LEARNING = 1000, 500  # random frames, then learning frames, before the first round
+RATIOS = {  # ratio name -> (numerator, denominator); TARGETS' names
+    "off_over_update": ("sacrl", "update"),
+    "eval_over_update": ("sacrl_eval", "update"),
+    "sacrl_over_sb3": ("sacrl", "sb3"),
+}
+
+
+class Run:
+    """A sacrl run of one env and algo in a temporary folder, driven chunk by chunk."""
+
+    def __init__(self, env: str, algo: str, args, stack):
+        from sacrl.loops.offpolicy import opened_run
+        from sacrl.schema import validate
+
+        overrides = tp.sacrl_overrides(
+            algo, GYM_ID[env], WARMUP, 10**7, args.threads,
+            [*nets(algo), "log_every=1000", f"eval_every={EVAL_EVERY}", "eval_episodes=10"],
+        )  # fmt: skip
+        cfg = tp.sacrl_config(overrides)
+        validate(cfg)
+        self.dir = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        self.loop = stack.enter_context(opened_run(cfg, self.dir))
+        self.lane = self.loop.lanes[0]
+        self.frames(WARMUP + LEARNING, evaluate=False)
+
+    def frames(self, n: int, evaluate: bool) -> float:
+        """The loop for ``n`` more frames; frames/s up to the stop."""
+        self.lane.s.eval_every = EVAL_EVERY if evaluate else 0
+        start, end = self.loop.counters.frames, self.loop.counters.frames + n
+        granted = {}
+
+        def stop() -> bool:
+            if self.loop.counters.frames < end:
+                return False
+            granted.setdefault("t", time.perf_counter())
+            return True
+
+        self.loop.stop_requested = stop
+        t0 = time.perf_counter()
+        self.loop.run()
+        return (self.loop.counters.frames - start) / (granted["t"] - t0)
+
+    def updates(self, n: int) -> float:
+        """``n`` updates of the run's agent on one replay batch; the agent and RNG put back."""
+        saved = copy.deepcopy(self.lane.algo.state_dict()), torch.get_rng_state()
+        batch = self.lane.sample(1)[0]
+        for _ in range(5):
+            update(self.loop.group, batch)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            out = update(self.loop.group, batch)
+        float(next(iter(out.values())).sum())  # nothing left queued
+        rate = n / (time.perf_counter() - t0)
+        self.lane.algo.load_state_dict(saved[0])
+        torch.set_rng_state(saved[1])
+        return rate
+
+    def eval_lengths(self) -> list[float]:
+        from sacrl.metrics import read_metrics
+
+        rows = read_metrics(self.dir / "metrics.csv")
+        return [float(r["eval/length_mean"]) for r in rows if r.get("eval/length_mean")]
+
+
+class SB3:
+    """Stable-Baselines3's model of the same env and algo, its ``learn`` continued chunk by
+    chunk."""
+
+    def __init__(self, env: str, algo: str, args):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        self.model = tp.sb3_model(algo, GYM_ID[env], WARMUP, 10**7, args.threads, nets(algo))
+        self.times: list[float] = []
+        times = self.times
+
+        class Clock(BaseCallback):
+            def _on_step(self) -> bool:
+                times.append(time.perf_counter())
+                return True
+
+        self.clock = Clock()
+        self.frames(WARMUP + LEARNING)
+
+    def frames(self, n: int) -> float:
+        self.times.clear()
+        self.model.learn(total_timesteps=n, reset_num_timesteps=False, callback=self.clock)
+        return (len(self.times) - 1) / (self.times[-1] - self.times[0])
+
+
+def cell(env: str, algo: str, args) -> dict:
+    from contextlib import ExitStack
+
+    with ExitStack() as stack:
+        run, sb3 = Run(env, algo, args, stack), SB3(env, algo, args)
+        chunk = {
+            "update": lambda: run.updates(args.updates),
+            "sacrl": lambda: run.frames(args.frames, evaluate=False),
+            "sacrl_eval": lambda: run.frames(EVAL_EVERY, evaluate=True),
+            "sb3": lambda: sb3.frames(args.sb3_frames),
+        }
+        rates: dict[str, list[float]] = {k: [] for k in KINDS}
+        for r in range(args.rounds):
+            for kind in KINDS[r % 4 :] + KINDS[: r % 4]:
+                rates[kind].append(chunk[kind]())
+                print(f"{env} {algo} round {r} {kind}: {rates[kind][-1]:.1f}/s", flush=True)
+        lengths = run.eval_lengths()
+    ratios = {
+        name: [a / b for a, b in zip(rates[num], rates[den], strict=True)]
+        for name, (num, den) in RATIOS.items()
+    }
+    return {
+        "env": env, "algo": algo, "rates": rates, "ratios": ratios,
+        "median": {k: statistics.median(v) for k, v in rates.items()},
+        "ratio": {k: statistics.median(v) for k, v in ratios.items()},
+        "eval_length_mean": lengths,
+    }  # fmt: skip
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--envs", nargs="+", default=["reacher", "ant"])
+    p.add_argument("--algos", nargs="+", default=["sac", "td3"])
+    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--updates", type=int, default=600, help="timed updates a chunk")
+    p.add_argument("--frames", type=int, default=600, help="sacrl frames a chunk (k x 50)")
+    p.add_argument("--sb3-frames", type=int, default=600, help="SB3 frames a chunk")
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--note", default="", help="what else ran on the host")
+    p.add_argument("--name", default="end_to_end_ab")
+    args = p.parse_args()
+    meta = {"command": "python bench/end_to_end_ab.py " + " ".join(sys.argv[1:]),
+            "host": host(), "commit": commit(), "date": time.strftime("%Y-%m-%d %H:%M"),
+            "note": args.note, **{k: v for k, v in vars(args).items() if k != "note"}}  # fmt: skip
+    t0 = time.perf_counter()
+    rows = [cell(env, algo, args) for env in args.envs for algo in args.algos]
+    meta["minutes"] = (time.perf_counter() - t0) / 60
+    write_results(args.name, meta, rows, table(rows, meta))
+
+
+def table(rows: list[dict], meta: dict) -> list[str]:
+    h = meta["host"]
+    lines = [
+        f"Host: {h['cpu']}, {h['cores']} cores; torch threads {meta['threads']} in the one "
+        f"process of each env and algo; commit {meta['commit']}; {meta['date']}, "
+        f"{meta['minutes']:.1f} min. Beside it: {meta['note'] or 'nothing noted'}.",
+        "",
+        f"{meta['rounds']} rounds a cell, each of one chunk per kind (order rotated): "
+        f"{meta['updates']} updates, {meta['frames']} frames evaluation off, {EVAL_EVERY} frames "
+        f"with one evaluation of 10 episodes, {meta['sb3_frames']} SB3 frames. Rates: median "
+        "chunk; ratios: median of the rounds' ratios (targets in brackets, **bold** = missed).",
+        "",
+        "| env | algo | update/s | sacrl f/s | sacrl_eval f/s | SB3 f/s | "
+        + " | ".join(f"{n} (>= {TARGETS[n]})" for n in RATIOS)
+        + " |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        med = " | ".join(f"{r['median'][k]:.1f}" for k in KINDS)
+        rat = " | ".join(
+            f"**{r['ratio'][n]:.2f}**" if r["ratio"][n] < TARGETS[n] else f"{r['ratio'][n]:.2f}"
+            for n in RATIOS
+        )
+        lines.append(f"| {r['env']} | {r['algo']} | {med} | {rat} |")
+    lines += ["", "Every round's ratios, and the evaluations' mean episode lengths:", "",
+              "| env | algo | " + " | ".join(RATIOS) + " | eval lengths |",
+              "|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        each = " | ".join(", ".join(f"{x:.2f}" for x in r["ratios"][n]) for n in RATIOS)
+        lengths = ", ".join(f"{x:.0f}" for x in r["eval_length_mean"])
+        lines.append(f"| {r['env']} | {r['algo']} | {each} | {lengths} |")
+    return lines
+
+
+if __name__ == "__main__":
+    main()
