@@ -54,6 +54,11 @@ RATIOS = {  # ratio name -> (numerator, denominator); TARGETS' names
     "eval_over_update": ("sacrl_eval", "update"),
     "sacrl_over_sb3": ("sacrl", "sb3"),
 }
+# Beside the targets: sacrl's update against SB3's (its ``train`` call, one gradient step,
+# timed inside the sb3 chunks), and the most sacrl / SB3 could be with a loop that cost
+# nothing beside its update (update / sb3).
+BOUNDS = {"update_over_sb3_update": ("update", "sb3_update"),
+          "update_over_sb3": ("update", "sb3")}  # fmt: skip
 
 
 class Run:
@@ -130,11 +135,24 @@ class SB3:
                 return True
 
         self.clock = Clock()
+        self.train_s: list[float] = []  # each gradient step's time (SB3's ``train``)
+        train, train_s = self.model.train, self.train_s
+
+        def timed_train(*a, **kw):
+            t0 = time.perf_counter()
+            train(*a, **kw)
+            train_s.append(time.perf_counter() - t0)
+
+        self.model.train = timed_train
+        self.update_rates: list[float] = []  # SB3's own updates/s, one per chunk
         self.frames(WARMUP + LEARNING)
+        self.update_rates.clear()
 
     def frames(self, n: int) -> float:
         self.times.clear()
+        self.train_s.clear()
         self.model.learn(total_timesteps=n, reset_num_timesteps=False, callback=self.clock)
+        self.update_rates.append(len(self.train_s) / sum(self.train_s))
         return (len(self.times) - 1) / (self.times[-1] - self.times[0])
 
 
@@ -155,9 +173,10 @@ def cell(env: str, algo: str, args) -> dict:
                 rates[kind].append(chunk[kind]())
                 print(f"{env} {algo} round {r} {kind}: {rates[kind][-1]:.1f}/s", flush=True)
         lengths = run.eval_lengths()
+        rates["sb3_update"] = sb3.update_rates
     ratios = {
         name: [a / b for a, b in zip(rates[num], rates[den], strict=True)]
-        for name, (num, den) in RATIOS.items()
+        for name, (num, den) in {**RATIOS, **BOUNDS}.items()
     }
     return {
         "env": env, "algo": algo, "rates": rates, "ratios": ratios,
@@ -212,6 +231,14 @@ def table(rows: list[dict], meta: dict) -> list[str]:
             for n in RATIOS
         )
         lines.append(f"| {r['env']} | {r['algo']} | {med} | {rat} |")
+    lines += ["", "SB3's own update (its `train` call, one gradient step, timed inside the sb3 "
+              "chunks) against sacrl's, and `update / sb3`: the most sacrl / SB3 could be if "
+              "sacrl's loop cost nothing beside its update (medians of the rounds' ratios):",
+              "", "| env | algo | SB3 updates/s | update / SB3 update | update / sb3 |",
+              "|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        lines.append(f"| {r['env']} | {r['algo']} | {r['median']['sb3_update']:.1f} | "
+                     + " | ".join(f"{r['ratio'][n]:.2f}" for n in BOUNDS) + " |")  # fmt: skip
     lines += ["", "Every round's ratios, and the evaluations' mean episode lengths:", "",
               "| env | algo | " + " | ".join(RATIOS) + " | eval lengths |",
               "|---|---|---|---|---|---|"]  # fmt: skip
