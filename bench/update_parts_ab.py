@@ -24,7 +24,7 @@ import time
 
 import torch
 from _common import host, write_results  # bench/, the script's own folder
-from update_rate import random_batch, update
+from update_rate import agent_and_batch, update
 
 import sacrl.algos.base as base
 import sacrl.algos.stack as stack
@@ -57,17 +57,7 @@ def use(parts: dict) -> None:
 
 
 def cell(algo: str, env_name: str, before: dict, args) -> dict:
-    from hydra import compose, initialize_config_dir
-    from hydra.utils import instantiate
-
-    from sacrl.app import config_dir
-    from sacrl.envs import make_env
-
-    with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
-        cfg = compose("config", overrides=[f"algo={algo}", f"env={env_name}"])
-    env = make_env(cfg.env, seed=0)
-    agent = instantiate(cfg.algo, _convert_="all")(env, device="cpu")
-    data = random_batch(env, args.batch)
+    agent, data = agent_and_batch(algo, env_name, args.batch)
     rates = {"before": [], "after": []}
     for i in range(args.rounds):
         for side in ("before", "after") if i % 2 == 0 else ("after", "before"):

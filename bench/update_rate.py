@@ -57,7 +57,9 @@ def update(agent, batch):
     return agent.update([batch], [None if noise is None else noise[0]])
 
 
-def one(algo: str, env_name: str, threads: int, batch: int, updates: int, extra) -> dict:
+def agent_and_batch(algo: str, env_name: str, batch: int, extra=()):
+    """The algorithm built from its Hydra config as a run builds it (K = 1, cpu) on the env's
+    shapes, and a random batch of ``batch`` transitions of those shapes."""
     import torch
     from hydra import compose, initialize_config_dir
     from hydra.utils import instantiate
@@ -65,13 +67,19 @@ def one(algo: str, env_name: str, threads: int, batch: int, updates: int, extra)
     from sacrl.app import config_dir
     from sacrl.envs import make_env
 
-    torch.set_num_threads(threads)
     torch.manual_seed(0)
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
         cfg = compose("config", overrides=[f"algo={algo}", f"env={env_name}", *extra])
     env = make_env(cfg.env, seed=0)
     agent = instantiate(cfg.algo, _convert_="all")(env, device="cpu")
-    data = random_batch(env, batch)
+    return agent, random_batch(env, batch)
+
+
+def one(algo: str, env_name: str, threads: int, batch: int, updates: int, extra) -> dict:
+    import torch
+
+    torch.set_num_threads(threads)
+    agent, data = agent_and_batch(algo, env_name, batch, extra)
     t0 = time.perf_counter()
     update(agent, data)  # the first call pays any compile
     first = time.perf_counter() - t0
