@@ -173,6 +173,35 @@ def test_a_switched_run_beside_one_that_started_switched_at_equal_frames_since(t
     assert "frames since" in (tmp_path / "out" / "report.md").read_text()
 
 
+def test_window_means_since_the_switch_average_each_seed_then_the_seeds(tmp_path):
+    """Report 001's comparison over windows of 3-leg frames: each seed's mean over the
+    evaluations inside a window (not the one right at the switch), then over seeds."""
+    for seed, bump in ((0, 0.0), (1, 100.0)):
+        since = [(500 * i, 100.0 + 200 * i + bump) for i in range(1, 7)]  # 300, 500, ... 1300
+        since[-2:] = [(2500, 950.0 + bump), (3000, 1000.0 + bump)]
+        evals = [(1000, 500.0), (2000, 1000.0), (2000, 200.0)]
+        evals += [(2000 + x, r) for x, r in since]
+        write_run(tmp_path / "pre" / f"s{seed}", seed, evals, legs=[4, 4] + [3] * 7)
+    scratch = [(500 * i, 100.0 * i) for i in range(1, 7)]
+    run = write_run(tmp_path / "scratch" / "s0", 0, scratch, legs=[3] * 6)
+    cfg = OmegaConf.load(run / "config.yaml")
+    cfg.env.name = "ant_3leg"
+    OmegaConf.save(cfg, run / "config.yaml")
+    record = make_report([tmp_path / "pre", tmp_path / "scratch"], tmp_path / "out")
+    got = {(r["group"], tuple(r["window"])): r for r in record["since_windows"]}
+    windows = [(0.0, 1000.0), (1000.0, 2000.0), (2000.0, 3000.0)]
+    assert {w for _, w in got} == set(windows)
+    (pre,) = {g for g, _ in got if "ant_3leg" not in g}
+    # seed 0 since the switch: 300 500 | 700 900 | 950 1000 (the 200 at 0 frames since: none)
+    assert [got[pre, w]["seed_means"] for w in windows] == [[400, 500], [800, 900], [975, 1075]]
+    assert [got[pre, w]["mean"] for w in windows] == [450, 850, 1025]
+    assert (got[pre, windows[0]]["ci_low"], got[pre, windows[0]]["ci_high"]) == (400, 500)
+    (scratch,) = {g for g, _ in got if "ant_3leg" in g}
+    assert [got[scratch, w]["mean"] for w in windows] == [150, 350, 550]
+    assert got[scratch, windows[0]]["n"] == 1
+    assert "Over windows of frames since the switch" in (tmp_path / "out" / "report.md").read_text()
+
+
 def test_never_recovered_and_env_keys(tmp_path):
     evals = [(1000, 10.0), (1000, 1.0), (2000, 5.0)]
     run = write_run(tmp_path / "r", 0, evals, legs=[4, 3, 3], extra=[1, 2, 4])

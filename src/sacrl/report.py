@@ -35,6 +35,7 @@ from sacrl.reporting.tables import (
     extra_table,
     final_table,
     since_switch_table,
+    since_window_table,
     switch_table,
 )
 
@@ -82,7 +83,8 @@ def make_report(
         )
     if shared:
         doc.text("Overrides shared by every group: " + " ".join(shared))
-    record: dict = {"groups": [], "left_out": [], "switches": [], "since_switch": []}
+    record: dict = {"groups": [], "left_out": [], "switches": [], "since_switch": [],
+                    "since_windows": []}  # fmt: skip
     record["unfinished"] = [str(r.path) for r in partial]
     if groups:
         record.update(group_sections(doc, groups, out, x))
@@ -95,7 +97,7 @@ def make_report(
 
 def group_sections(doc: Document, groups: list[Group], out: Path, x: str) -> dict:
     """The finished groups' tables and plots; returns their records: ``groups``,
-    ``switches`` and ``since_switch``."""
+    ``switches``, and with a switch ``since_switch`` and ``since_windows``."""
     head, rows, records = final_table(groups)
     doc.heading("Final evaluation return")
     doc.text(
@@ -124,28 +126,36 @@ def group_sections(doc: Document, groups: list[Group], out: Path, x: str) -> dic
     return {
         "groups": records,
         "switches": switches,
-        "since_switch": since_section(doc, groups, out),
+        **since_section(doc, groups, out),
     }
 
 
-def since_section(doc: Document, groups: list[Group], out: Path) -> list[dict]:
+def since_section(doc: Document, groups: list[Group], out: Path) -> dict:
     """Switched runs beside runs that started in the switched configuration: the return
-    against the frames since the switch (since the start for a run without one)."""
+    against the frames since the switch (since the start for a run without one), at points
+    (``since_switch``) and over windows (``since_windows``)."""
     if not mark_since_switch([r for g in groups for r in g.runs]):
-        return []
+        return {}
     table = since_switch_table(groups)
     if table is None:
-        return []
+        return {}
     doc.text(
         "At equal frames in the final configuration (frames since the switch; a run that "
         "never switched, such as one with the leg disabled from the start: since its "
         "start): evaluation return, mean over seeds [95% bootstrap interval] (seeds)."
     )
     doc.table(*table[:2])
+    windows = since_window_table(groups)
+    doc.text(
+        "Over windows of frames since the switch: each seed's mean evaluation return over "
+        "its evaluations in the window, then the mean over seeds [95% bootstrap interval] "
+        "(seeds)."
+    )
+    doc.table(*windows[:2])
     name = "return_since_switch.png"
     if plots.plot(groups, RETURN, SINCE, out / name, None, "evaluation return"):
         doc.image(name, "evaluation return against frames since the switch")
-    return table[2]
+    return {"since_switch": table[2], "since_windows": windows[2]}
 
 
 def curve_plots(doc: Document, groups: list[Group], out: Path, x: str, marks: dict) -> None:

@@ -12,6 +12,7 @@ from sacrl.reporting.runs import RETURN, Group, Run
 from sacrl.reporting.switch import RECOVERED, SINCE, Switch, find_switch
 
 SINCE_POINTS = 5  # columns of the equal-frames table
+SINCE_WINDOWS = 3  # columns of the window-means table
 
 LOWER_IS_BETTER = ("distance", "error", "loss", "cost")
 BEST_RULE = (
@@ -132,14 +133,19 @@ def switch_marks(found: list[Switch]) -> dict[str, float]:
     return marks
 
 
+def _since_curves(groups: list[Group]) -> dict[str, list]:
+    """Each group's seeds' evaluation return against frames since the switch."""
+    curves = {
+        g.label: [c for r in g.runs if (c := curve(r, RETURN, SINCE))[0].size] for g in groups
+    }
+    return {label: cs for label, cs in curves.items() if cs}
+
+
 def since_switch_table(groups: list[Group]):
     """Each group's evaluation return at the same frames since the switch (a run that never
     switched: since its start), mean and 95% interval over its seeds, at ``SINCE_POINTS``
     evaluation points spread over the range every run has. None without such runs."""
-    curves = {
-        g.label: [c for r in g.runs if (c := curve(r, RETURN, SINCE))[0].size] for g in groups
-    }
-    curves = {label: cs for label, cs in curves.items() if cs}
+    curves = _since_curves(groups)
     every = [c for cs in curves.values() for c in cs]
     if not every:
         return None
@@ -157,5 +163,36 @@ def since_switch_table(groups: list[Group]):
             s = stats.summary([float(np.interp(p, x, y)) for x, y in cs])
             cells.append(f"{s['mean']:.1f} [{s['ci_low']:.1f}, {s['ci_high']:.1f}] (n={s['n']})")
             records.append({"group": label, "frames_since_switch": p, **s})
+        rows.append([label, *cells])
+    return head, rows, records
+
+
+def since_window_table(groups: list[Group]):
+    """Each group's mean evaluation return over ``SINCE_WINDOWS`` equal windows of frames
+    since the switch, (0, h/3], (h/3, 2h/3], (2h/3, h] for h the last such frame every run
+    has: each seed's mean over its evaluations in a window, then the mean and 95% interval
+    over seeds. Steadier than single evaluations (``since_switch_table``); the evaluation
+    right at the switch (0 frames since) is in none. A window where a seed has no
+    evaluation is "-" for its group. None without such runs."""
+    curves = _since_curves(groups)
+    every = [c for cs in curves.values() for c in cs]
+    if not every:
+        return None
+    edges = np.linspace(0.0, stats.common_range(every)[1], SINCE_WINDOWS + 1)
+    windows = list(zip(edges[:-1], edges[1:], strict=True))
+    head = ["group", *(f"({a:.0f}, {b:.0f}] frames since" for a, b in windows)]
+    rows, records = [], []
+    for label, cs in curves.items():
+        cells = []
+        for a, b in windows:
+            per_seed = [y[(x > a) & (x <= b)] for x, y in cs]
+            if any(v.size == 0 for v in per_seed):
+                cells.append("-")
+                continue
+            means = [float(v.mean()) for v in per_seed]
+            s = stats.summary(means)
+            cells.append(f"{s['mean']:.1f} [{s['ci_low']:.1f}, {s['ci_high']:.1f}] (n={s['n']})")
+            records.append({"group": label, "window": [float(a), float(b)],
+                            "seed_means": means, **s})  # fmt: skip
         rows.append([label, *cells])
     return head, rows, records
