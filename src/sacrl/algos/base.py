@@ -108,7 +108,12 @@ def adam_step(opt: torch.optim.Adam) -> None:
     grad scaling or decoupled weight decay): the same fused kernel call per group with the
     same arguments, so the same numbers, without ``Optimizer.step``'s bookkeeping around it
     (about 0.3 ms a step on the 2-core hosts, 3-4% of an update). Its state is the
-    optimiser's own, initialised as Adam initialises it, so checkpoints are unchanged."""
+    optimiser's own, initialised as Adam initialises it, so checkpoints are unchanged.
+    Inside ``torch.compile`` (SAC's ``compile=true``) it is ``opt.step()``: the compiler
+    traces Adam's own step, and cannot trace the kernel called on its own."""
+    if torch.compiler.is_compiling():
+        opt.step()
+        return
     with torch.no_grad():
         for group in opt.param_groups:
             (param,) = group["params"]
