@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import shutil
 
@@ -267,7 +268,8 @@ def test_one_folder_reached_twice_counts_once(tmp_path):
 def md_table_after(text, heading):
     """The first Markdown table after ``## heading``, as {first column: {column: cell}}."""
     lines = text.split(f"## {heading}", 1)[1].splitlines()
-    table = [line for line in lines if line.startswith("|")]
+    first = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    table = list(itertools.takewhile(lambda line: line.startswith("|"), lines[first:]))
     cells = [[c.strip() for c in line.strip("|").split("|")] for line in table]
     head, rows = cells[0], cells[2:]
     return {row[0]: dict(zip(head, row, strict=True)) for row in rows}
@@ -374,3 +376,43 @@ def test_a_sacrl_01_fused_run_groups_with_todays_run_of_the_same_experiment(tmp_
     OmegaConf.save(cfg, other / "config.yaml")
     groups = {g["group"]: g["n"] for g in make_report([old, new, other], tmp_path / "o")["groups"]}
     assert groups == {"td3 on ant": 2, "sac on ant": 1}
+
+
+def test_methods_at_equal_wall_time_take_each_seeds_latest_evaluation(tmp_path):
+    """Report 004's comparison of methods that spend frames at different rates (SAC, ES):
+    at equal wall time each seed counts with the evaluation it had by then; at equal frames
+    there is no table when one method's first evaluation comes after the other's last."""
+    for seed in (0, 1):
+        evals = [(1000 * i, 100.0 * i + 100 * seed) for i in range(1, 6)]  # at 10 ... 50 s
+        write_run(tmp_path / "sac" / f"s{seed}", seed, evals, wall=0.01)
+    evals = [(100000 * i, 500.0 * i) for i in range(1, 6)]  # at 11, 22, 33, 44, 55 s
+    write_run(tmp_path / "es" / "s0", 0, evals, algo="es", wall=0.00011)
+    record = make_report([tmp_path / "sac", tmp_path / "es"], tmp_path / "out")
+    assert {r["x"] for r in record["equal"]} == {"wall_s"}  # frames: 1000-5000 vs 100k-500k
+    got = {(r["group"].split()[0], round(r["at"])): r for r in record["equal"]}
+    sac = next(g for g, _ in got if "sac" in g)
+    es = next(g for g, _ in got if "es" in g and "sac" not in g)
+    # the points: 11 s (ES's first evaluation) to 50 s (SAC's last), rounded to seconds
+    assert sorted({at for _, at in got}) == [11, 21, 30, 40, 50]
+    assert [got[sac, at]["mean"] for at in (11, 21, 30, 40, 50)] == [150, 250, 350, 450, 550]
+    assert got[sac, 11]["n"] == 2 and (got[sac, 11]["ci_low"], got[sac, 11]["ci_high"]) == (
+        100,
+        200,
+    )
+    assert [got[es, at]["mean"] for at in (11, 21, 30, 40, 50)] == [500, 500, 1000, 1500, 2000]
+    assert "at equal wall time" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_groups_at_equal_frames_over_the_range_they_share(tmp_path):
+    a = [(1000 * i, 10.0 * i) for i in range(1, 5)]
+    write_run(tmp_path / "a" / "s0", 0, a, wall=1.0)  # 1000 ... 4000 s
+    b = [(1000 * i, -1.0 * i) for i in range(1, 3)]
+    write_run(tmp_path / "b" / "s0", 0, b, algo="td3", wall=1.0)
+    record = make_report([tmp_path / "a", tmp_path / "b"], tmp_path / "out")
+    frames = [r for r in record["equal"] if r["x"] == "frames"]
+    assert sorted({r["at"] for r in frames}) == [1000, 2000]  # b stops at 2000
+    assert sorted(r["mean"] for r in frames) == [-2, -1, 10, 20]
+    # 1000-2000 s: past 10 minutes the points are whole minutes
+    wall = sorted({r["at"] for r in record["equal"] if r["x"] == "wall_s"})
+    assert wall == [1020, 1260, 1500, 1740, 1980]
+    assert "| 17 min | 21 min |" in (tmp_path / "out" / "report.md").read_text()

@@ -5,9 +5,10 @@ except the seed, and writes ``report.md``, ``report.html`` and PNG plots (mean o
 95% bootstrap band): evaluation return and the training episodes' return against env
 frames (``--x episodes``: training episodes), evaluation return against wall time; a
 final-performance table (mean, std, IQM with 5+ seeds, 95% CI, seeds, frames), the env's
-own evaluation keys (success, highest stair step...), env switches (the drop, the frames
-to recover 90% of the pre-switch return, and the return at equal frames since the switch
-beside runs that started switched), and every run left out and why.
+own evaluation keys (success, highest stair step...), the groups side by side at equal
+frames and at equal wall time, env switches (the drop, the frames to recover 90% of the
+pre-switch return, and the return at equal frames since the switch beside runs that
+started switched), and every run left out and why.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from sacrl.reporting.runs import (
 from sacrl.reporting.switch import SINCE, mark_since_switch
 from sacrl.reporting.tables import (
     BEST_RULE,
+    equal_x_table,
     extra_table,
     final_table,
     since_switch_table,
@@ -84,7 +86,7 @@ def make_report(
     if shared:
         doc.text("Overrides shared by every group: " + " ".join(shared))
     record: dict = {"groups": [], "left_out": [], "switches": [], "since_switch": [],
-                    "since_windows": []}  # fmt: skip
+                    "since_windows": [], "equal": []}  # fmt: skip
     record["unfinished"] = [str(r.path) for r in partial]
     if groups:
         record.update(group_sections(doc, groups, out, x))
@@ -118,7 +120,7 @@ def group_sections(doc: Document, groups: list[Group], out: Path, x: str) -> dic
             if plots.plot(groups, key, x, out / name, marks):
                 doc.image(name, f"{key} against {plots.X_LABELS[x]}")
     if not s_rows:
-        return {"groups": records}
+        return {"groups": records, "equal": equal_section(doc, groups, x)}
     doc.heading("Env switches")
     doc.text("Dashed lines on the return plots mark the switch (median over seeds).")
     doc.table(s_head, s_rows)
@@ -128,6 +130,34 @@ def group_sections(doc: Document, groups: list[Group], out: Path, x: str) -> dic
         "switches": switches,
         **since_section(doc, groups, out),
     }
+
+
+def equal_section(doc: Document, groups: list[Group], x: str) -> list[dict]:
+    """The groups side by side at equal ``x`` and at equal wall time (the comparison of
+    methods that spend frames at different rates, such as SAC and ES), for the evaluation
+    return and the training episodes' return: the tables that have a shared range."""
+    found = []
+    for key, name in ((RETURN, "evaluation return"), (TRAIN_RETURN, "training episode return")):
+        for axis in (x, "wall_s"):
+            table = equal_x_table(groups, key, axis)
+            if table is not None:
+                found.append((name, axis, table))
+    if not found:
+        return []
+    doc.heading("Groups at equal " + " and at equal ".join(dict.fromkeys(
+        plots.X_LABELS[axis].split(" (")[0] for _, axis, _ in found)))  # fmt: skip
+    doc.text(
+        "At each point, every seed's latest value at or before it (what the run had by "
+        "then), then the mean over the group's seeds [95% bootstrap interval] (seeds); the "
+        "points are spread over the range every seed of every group has. Wall time is each "
+        "run's own (its machine's load included: see the run's record of what else ran)."
+    )
+    records = []
+    for name, axis, (head, rows, recs) in found:
+        doc.text(f"{name} at equal {plots.X_LABELS[axis]}:")
+        doc.table(head, rows)
+        records += recs
+    return records
 
 
 def since_section(doc: Document, groups: list[Group], out: Path) -> dict:

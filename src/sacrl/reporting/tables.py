@@ -13,6 +13,7 @@ from sacrl.reporting.switch import RECOVERED, SINCE, Switch, find_switch
 
 SINCE_POINTS = 5  # columns of the equal-frames table
 SINCE_WINDOWS = 3  # columns of the window-means table
+EQUAL_POINTS = 5  # columns of the across-groups tables (equal frames, equal wall time)
 
 LOWER_IS_BETTER = ("distance", "error", "loss", "cost")
 BEST_RULE = (
@@ -150,9 +151,7 @@ def since_switch_table(groups: list[Group]):
     if not every:
         return None
     lo, hi = stats.common_range(every)
-    spacing = float(
-        np.median(np.concatenate([np.diff(x) for x, _ in every if x.size > 1] or [[1.0]]))
-    )
+    spacing = _spacing(every)
     points = sorted({spacing * round(p / spacing) for p in np.linspace(lo, hi, SINCE_POINTS)})
     points = [p for p in points if lo <= p <= hi]
     head = ["group", *(f"{p:.0f} frames since" for p in points)]
@@ -196,3 +195,49 @@ def since_window_table(groups: list[Group]):
                             "seed_means": means, **s})  # fmt: skip
         rows.append([label, *cells])
     return head, rows, records
+
+
+def equal_x_table(groups: list[Group], key: str, x: str):
+    """The groups side by side at the same ``x`` (frames, wall time): at ``EQUAL_POINTS``
+    points spread over the range every seed of every group has, each seed's latest value of
+    ``key`` at or before the point (what that run had by then), then the mean and 95%
+    interval over the group's seeds. Frames are rounded to the evaluation spacing, wall
+    time to whole seconds (minutes past 10 minutes). None with fewer than two groups or
+    no shared range (a group whose first evaluation comes after another group's last)."""
+    curves = {}
+    for g in groups:
+        cs = [_sorted(c) for r in g.runs if (c := curve(r, key, x))[0].size]
+        if cs:
+            curves[g.label] = cs
+    every = [c for cs in curves.values() for c in cs]
+    if len(curves) < 2:
+        return None
+    lo, hi = stats.common_range(every)
+    if not lo < hi:
+        return None
+    minutes = x == "wall_s" and hi >= 600  # long runs: wall time in whole minutes
+    step = (60.0 if minutes else 1.0) if x == "wall_s" else _spacing(every)
+    rounded = (step * round(p / step) for p in np.linspace(lo, hi, EQUAL_POINTS))
+    points = sorted({min(max(p, lo), hi) for p in rounded})  # rounding stays in the range
+    unit = ("min" if minutes else "s") if x == "wall_s" else x
+    head = ["group", *(f"{p / (60 if minutes else 1):.0f} {unit}" for p in points)]
+    rows, records = [], []
+    for label, cs in curves.items():
+        cells = []
+        for p in points:
+            s = stats.summary([float(y[np.searchsorted(xs, p, side="right") - 1]) for xs, y in cs])
+            cells.append(f"{s['mean']:.1f} [{s['ci_low']:.1f}, {s['ci_high']:.1f}] (n={s['n']})")
+            records.append({"group": label, "key": key, "x": x, "at": p, **s})
+        rows.append([label, *cells])
+    return head, rows, records
+
+
+def _sorted(c: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    order = np.argsort(c[0], kind="stable")
+    return c[0][order], c[1][order]
+
+
+def _spacing(curves) -> float:
+    """The median gap between consecutive points of the curves (the evaluation spacing)."""
+    gaps = [np.diff(x) for x, _ in curves if x.size > 1]
+    return float(np.median(np.concatenate(gaps))) if gaps else 1.0
