@@ -2,15 +2,17 @@
 
 ``python bench/stairs_probe.py RUN_DIR [RUN_DIR ...] [--ckpt last|best] [--episodes 10]``
 
-For each run folder of ``env=stairs`` (SAC, SAC-V, TD3 or ES), its checkpoint's deterministic
-policy runs ``--episodes`` episodes from the run's evaluation seed (the run's own evaluation
-at that checkpoint), and the torso is followed: how each episode ended (the time limit, or
-unhealthy: a fall or a flip), the highest step it stood over, how far up the stairs it got
-(y), how far it drifted sideways (x; the stairs are ``stair_width`` wide and the floor is
-removed), how far the torso travelled over the ground (an ant that stands still: about 0)
-and, for the episodes that ended at the time limit, how far ahead the next riser was at the
-end (an ant pressed against a riser it cannot climb ends within a body length of it).
-Writes ``<name>.json`` and ``<name>.md`` under ``bench/results/``.
+For each run folder of ``env=stairs`` (SAC, SAC-V, TD3 or ES), its checkpoint's
+deterministic policy runs ``--episodes`` episodes, one at a time from the run's evaluation
+seed and the seeds after it (not the run's own evaluation episodes, which step side by side
+and so start from other states: the returns differ from its ``metrics.csv``). The torso is
+followed: how each episode ended (the time limit, or unhealthy: a fall or a flip), the
+highest step it stood over, how far up the stairs it got (y), how far it drifted sideways
+(x; the stairs are ``stair_width`` wide and the floor is removed), how far it travelled over
+the ground (an ant that stands still: about 0) and, for the episodes that ended at the time
+limit, how far ahead the next riser was at the end (an ant pressed against a riser it
+cannot climb ends within a body length of it). Writes ``<name>.json`` and ``<name>.md``
+under ``bench/results/``.
 """
 
 from __future__ import annotations
@@ -118,8 +120,10 @@ def main() -> None:
         f"`python bench/stairs_probe.py {' '.join(map(str, args.runs))} --ckpt {args.ckpt} "
         f"--episodes {args.episodes}`",
         "",
-        "Deterministic episodes from each run's evaluation seed. The first riser is at y = "
-        "1 m, each step 1 m deep and 0.2 m high; the ant starts at y = 0.",
+        "Deterministic episodes, one at a time from each run's evaluation seed and the seeds "
+        "after it (not the run's own evaluation episodes: other starts, other returns). The "
+        "first riser is at y = 1 m, each step 1 m deep and 0.2 m high; the ant starts at "
+        "y = 0, facing up the stairs.",
         "",
         "| " + " | ".join(head) + " |",
         "|" + "---|" * len(head),
