@@ -11,8 +11,9 @@ highest step it stood over, how far up the stairs it got (y), how far it drifted
 (x; the stairs are ``stair_width`` wide and the floor is removed), how far it travelled over
 the ground (an ant that stands still: about 0) and, for the episodes that ended at the time
 limit, how far ahead the next riser was at the end (an ant pressed against a riser it
-cannot climb ends within a body length of it). Writes ``<name>.json`` and ``<name>.md``
-under ``bench/results/``.
+cannot climb ends within a body length of it), and the reward's two distance terms from the
+path: the progress toward the target and the penalty for each step that moved away from it.
+Writes ``<name>.json`` and ``<name>.md`` under ``bench/results/``.
 """
 
 from __future__ import annotations
@@ -38,26 +39,33 @@ def probe_episode(env, policy, seed: int) -> dict:
     """One deterministic episode; the torso's path and how the episode ended."""
     raw = gym_env(env).unwrapped
     env.set_seed(int(seed))
+    start = env.reset()
     path = [raw.data.qpos[:3].copy()]
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         out = env.rollout(
             MAX_STEPS,
             policy,
-            tensordict=env.reset(),
+            tensordict=start,
             auto_reset=False,
             break_when_any_done=True,
             callback=lambda *_: path.append(raw.data.qpos[:3].copy()),
         )
+    path.append(raw.data.qpos[:3].copy())  # the rollout calls back after every step but the last
     path = np.asarray(path)
+    assert len(path) == out.shape[0] + 1, (len(path), out.shape)
     stairs = raw.stairs
     steps = stairs.steps_under(path)
     top = int(steps.max())
     end_y = float(path[-1, 1])
     next_riser = stairs.step_front(top + 1) if top < stairs.n_steps else None
+    # the reward's distance terms from the path (each step starts where the last one ended)
+    away = np.linalg.norm(path[:, :2] - stairs.target_centre[:2], axis=1)
+    grew = int((away[1:] > away[:-1]).sum())
+    ended_unhealthy = bool(out["next", "terminated"][-1])
     return {
         "length": int(out.shape[0]),
         "return": float(out["next", "reward"].sum()),
-        "ended": "unhealthy" if bool(out["next", "terminated"][-1]) else "time limit",
+        "ended": "unhealthy" if ended_unhealthy else "time limit",
         "highest_step": top,
         "final_step": int(steps[-1]),
         "max_y": float(path[:, 1].max()),
@@ -66,6 +74,10 @@ def probe_episode(env, policy, seed: int) -> dict:
         "path_length": float(np.linalg.norm(np.diff(path[:, :2], axis=0), axis=1).sum()),
         "final_z": float(path[-1, 2]),
         "to_next_riser": None if next_riser is None else next_riser - end_y,
+        "progress_reward": float(raw._forward_reward_weight * (away[0] - away[-1]) / raw.dt),
+        "steps_moving_away": grew,
+        "away_penalty": -float(raw._distance_penalty * grew),
+        "healthy_reward": float(raw._healthy_reward * (len(path) - 1 - int(ended_unhealthy))),
     }
 
 
@@ -83,6 +95,13 @@ def probe_run(run_dir: Path, which: str, episodes: int) -> dict:
             "episodes": found}  # fmt: skip
 
 
+def rest(episode: dict) -> float:
+    """The return less its progress, moving-away and healthy terms: minus the control cost
+    (the contact cost is off in the stairs presets), a check on the terms above."""
+    terms = ("progress_reward", "away_penalty", "healthy_reward")
+    return episode["return"] - sum(episode[k] for k in terms)
+
+
 def summary_row(probe: dict) -> list[str]:
     eps = probe["episodes"]
     ended = [e["ended"] for e in eps]
@@ -98,6 +117,11 @@ def summary_row(probe: dict) -> list[str]:
         f"{np.median([e['max_y'] for e in eps]):.2f}",
         f"{np.median([e['max_abs_x'] for e in eps]):.2f}",
         f"{np.median([e['path_length'] for e in eps]):.2f}",
+        f"{np.mean([e['progress_reward'] for e in eps]):.1f}",
+        f"{np.mean([e['away_penalty'] for e in eps]):.1f}",
+        f"{np.mean([e['steps_moving_away'] / e['length'] for e in eps]):.2f}",
+        f"{np.mean([e['healthy_reward'] for e in eps]):.1f}",
+        f"{np.mean([rest(e) for e in eps]):.1f}",
         f"{np.median([e['to_next_riser'] for e in timed]):.2f}" if timed else "-",
     ]
 
@@ -113,6 +137,8 @@ def main() -> None:
     probes = [probe_run(r, args.ckpt, args.episodes) for r in args.runs]
     head = ["run", "frames", "return", "unhealthy", "length", "highest step per episode",
             "max y (median, m)", "max abs x (median, m)", "torso path (median, m)",
+            "progress reward (mean)", "moving-away penalty (mean)", "share of steps moving away",
+            "healthy reward (mean)", "the rest: control cost (mean)",
             "time-limit episodes: next riser ahead (median, m)"]  # fmt: skip
     lines = [
         f"# {args.name}",
