@@ -416,3 +416,22 @@ def test_groups_at_equal_frames_over_the_range_they_share(tmp_path):
     wall = sorted({r["at"] for r in record["equal"] if r["x"] == "wall_s"})
     assert wall == [1020, 1260, 1500, 1740, 1980]
     assert "| 17 min | 21 min |" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_more_columns_at_equal_wall_time_and_a_column_no_run_logs(tmp_path, capsys):
+    """``--equal train/torso_spread``: report 004's exploration measure across methods."""
+    write_run(tmp_path / "sac" / "s0", 0, [(1000, 1.0), (2000, 2.0)], wall=0.01,
+              extra=[0.5, 0.7], extra_key="train/torso_spread")  # fmt: skip
+    write_run(tmp_path / "es" / "s0", 0, [(100000, 5.0), (200000, 6.0)], algo="es",
+              wall=0.0001, extra=[2.0, 3.0], extra_key="train/torso_spread")  # fmt: skip
+    folders = [str(tmp_path / "sac"), str(tmp_path / "es")]
+    assert main([*folders, "--out", str(tmp_path / "out"), "--equal", "train/torso_spread"]) == 0
+    record = json.loads((tmp_path / "out" / "report.json").read_text())
+    spread = [r for r in record["equal"] if r["key"] == "train/torso_spread"]
+    assert {r["x"] for r in spread} == {"wall_s"}  # at 10-20 s; frames do not overlap
+    assert sorted({(r["at"], r["mean"]) for r in spread}) == [
+        (10, 0.5), (10, 2.0), (12, 0.5), (12, 2.0), (15, 0.5), (15, 2.0), (18, 0.5), (18, 2.0),
+        (20, 0.7), (20, 3.0),
+    ]  # fmt: skip
+    assert main([*folders, "--out", str(tmp_path / "o2"), "--equal", "train/nothing"]) == 2
+    assert "no run counted here logs a column 'train/nothing'" in capsys.readouterr().err

@@ -49,11 +49,17 @@ TRAIN_CAPTION = (
 
 
 def make_report(
-    folders: list[str | Path], out: str | Path, x: str = "frames", unfinished: bool = False
+    folders: list[str | Path],
+    out: str | Path,
+    x: str = "frames",
+    unfinished: bool = False,
+    equal: tuple[str, ...] = (),
 ) -> dict:
     """Write the report of ``folders`` into ``out``, curves against ``x`` (``frames`` or
     ``episodes``) and wall time; returns what it computed. ``unfinished``: runs that have
-    not reached their budget (still running, or stopped) count as they stand."""
+    not reached their budget (still running, or stopped) count as they stand. ``equal``:
+    metrics columns compared across groups at equal ``x`` and wall time besides the
+    evaluation and training returns (such as ``train/torso_spread``)."""
     if x not in X_AXES:
         raise ValueError(f"x must be one of {', '.join(X_AXES)}, not {x!r}")
     runs = find_runs(folders)
@@ -62,6 +68,9 @@ def make_report(
     partial = [r for r in runs if unfinished and (r.verdict() or ("",))[0] == "unfinished"]
     done = [r for r in runs if r.problem() is None or r in partial]
     left_out = [r for r in runs if r not in done]
+    for key in equal:
+        if not any(row.get(key) is not None for r in done for row in r.rows):
+            raise KeyError(f"--equal {key}: no run counted here logs a column {key!r}")
     groups, shared = group_runs(done)
     check_seeds(groups)
     out = Path(out)
@@ -89,7 +98,7 @@ def make_report(
                     "since_windows": [], "equal": []}  # fmt: skip
     record["unfinished"] = [str(r.path) for r in partial]
     if groups:
-        record.update(group_sections(doc, groups, out, x))
+        record.update(group_sections(doc, groups, out, x, equal))
     if left_out:
         record["left_out"] = left_out_section(doc, left_out)
     doc.write(out)
@@ -97,7 +106,9 @@ def make_report(
     return record
 
 
-def group_sections(doc: Document, groups: list[Group], out: Path, x: str) -> dict:
+def group_sections(
+    doc: Document, groups: list[Group], out: Path, x: str, equal: tuple[str, ...] = ()
+) -> dict:
     """The finished groups' tables and plots; returns their records: ``groups``,
     ``switches``, and with a switch ``since_switch`` and ``since_windows``."""
     head, rows, records = final_table(groups)
@@ -120,7 +131,7 @@ def group_sections(doc: Document, groups: list[Group], out: Path, x: str) -> dic
             if plots.plot(groups, key, x, out / name, marks):
                 doc.image(name, f"{key} against {plots.X_LABELS[x]}")
     if not s_rows:
-        return {"groups": records, "equal": equal_section(doc, groups, x)}
+        return {"groups": records, "equal": equal_section(doc, groups, x, equal)}
     doc.heading("Env switches")
     doc.text("Dashed lines on the return plots mark the switch (median over seeds).")
     doc.table(s_head, s_rows)
@@ -132,12 +143,17 @@ def group_sections(doc: Document, groups: list[Group], out: Path, x: str) -> dic
     }
 
 
-def equal_section(doc: Document, groups: list[Group], x: str) -> list[dict]:
+def equal_section(
+    doc: Document, groups: list[Group], x: str, keys: tuple[str, ...] = ()
+) -> list[dict]:
     """The groups side by side at equal ``x`` and at equal wall time (the comparison of
     methods that spend frames at different rates, such as SAC and ES), for the evaluation
-    return and the training episodes' return: the tables that have a shared range."""
+    return, the training episodes' return and ``keys``: the tables that have a shared
+    range."""
+    named = {RETURN: "evaluation return", TRAIN_RETURN: "training episode return"}
+    named.update({key: key for key in keys if key not in named})
     found = []
-    for key, name in ((RETURN, "evaluation return"), (TRAIN_RETURN, "training episode return")):
+    for key, name in named.items():
         for axis in (x, "wall_s"):
             table = equal_x_table(groups, key, axis)
             if table is not None:
@@ -231,12 +247,21 @@ def main(argv: list[str] | None = None) -> int:
         help="count runs that have not reached their budget (still running, or stopped) "
         "as they stand, instead of leaving them out",
     )
+    p.add_argument(
+        "--equal",
+        nargs="+",
+        default=[],
+        metavar="KEY",
+        help="metrics columns to compare across groups at equal frames and wall time, "
+        "besides the returns (for example train/torso_spread); after the folders",
+    )
     args = p.parse_args(argv)
     out = Path(args.out or args.folders[0])
     try:
-        record = make_report(args.folders, out, args.x, args.unfinished)
-    except (FileNotFoundError, DuplicateSeedError) as err:
-        print(f"sacrl.report: error: {err}", file=sys.stderr)
+        record = make_report(args.folders, out, args.x, args.unfinished, tuple(args.equal))
+    except (FileNotFoundError, DuplicateSeedError, KeyError) as err:
+        message = err.args[0] if isinstance(err, KeyError) else err
+        print(f"sacrl.report: error: {message}", file=sys.stderr)
         return 2
     print(
         f"sacrl.report: {len(record['groups'])} groups, {len(record['left_out'])} runs "
