@@ -215,3 +215,36 @@ def test_bf16_update_stays_close_to_fp32_and_keeps_fp32_state(env):
     bf16 = algos["bf16"]
     assert bf16.q.flat.data.dtype == bf16.actor.flat.data.dtype == torch.float32
     assert bf16.critic_optimizer.state[bf16.q.flat.data]["exp_avg"].dtype == torch.float32
+
+
+@pytest.mark.parametrize("seeds, n", [(1, 17), (1, 100), (2, 256)])
+def test_critic_gradients_by_hand_are_autograds_bit_for_bit(env, seeds, n):
+    """fp32 TD3 computes its critics' gradients without autograd (``backward_by_hand``):
+    over updates with actor steps between, every network, Adam moment and loss is the one
+    autograd gives, exactly (batch sizes that are and are not powers of two, 1 and 2 seeds)."""
+    runs = {}
+    for by_hand in (True, False):
+        torch.manual_seed(0)
+        algo = build_algo("td3", env, hidden_sizes=(32, 32), gamma=GAMMA, seeds=seeds)
+        algo.by_hand = by_hand
+        batches = [fixed_batch(env, n) for _ in range(seeds)]
+        batches[-1]["next", "reward"] += 1.0  # the seeds' batches differ
+        torch.manual_seed(1)
+        losses = []
+        for _ in range(5):
+            noise = algo.draw_noise(1, n)[0]
+            out = algo.update(batches, [noise] * seeds)
+            losses.append(torch.stack([out["loss_qvalue"], out["loss_actor"]]))
+        opt = algo.critic_optimizer.state[algo.q.flat.data]
+        runs[by_hand] = (parts(algo), torch.stack(losses), opt["exp_avg"], opt["exp_avg_sq"])
+    mine, theirs = runs[True], runs[False]
+    for name in mine[0]:
+        assert torch.equal(mine[0][name], theirs[0][name]), name
+    for a, b in zip(mine[1:], theirs[1:], strict=True):
+        assert torch.equal(a, b)
+    assert not torch.equal(runs[True][0]["q"], build_q_at_start(env, seeds))  # it trained
+
+
+def build_q_at_start(env, seeds):
+    torch.manual_seed(0)
+    return build_algo("td3", env, hidden_sizes=(32, 32), gamma=GAMMA, seeds=seeds).q.flat.data

@@ -157,6 +157,40 @@ class StackedMLP:
         out = forward(layers, x, self.fp32_out)
         return out.view(k, self.twins, *out.shape[1:])
 
+    def forward_kept(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """``self(x)`` of every member without autograd, in fp32 (no autocast), with each
+        layer's input kept for ``backward_by_hand``: x [K, B, in] -> ([K, twins, B, out],
+        kept). The same kernels as ``self(x)``, so the same numbers; the batched path only
+        (K x twins >= 2 members)."""
+        k, *rest = x.shape
+        h = x.unsqueeze(1).expand(k, self.twins, *rest).reshape(k * self.twins, *rest)
+        if len(h) < 2:
+            raise ValueError("forward_kept needs 2 or more members (one goes through F.linear)")
+        kept = []
+        with torch.no_grad():
+            *hidden, (w_out, b_out) = self.layers
+            for w, b in hidden:
+                kept.append(h)
+                h = torch.relu_(_batched_linear(h, w, b))
+            kept.append(h)
+            out = _batched_linear(h, w_out, b_out)
+        return out.view(k, self.twins, *out.shape[1:]), kept
+
+    def backward_by_hand(self, kept: list[torch.Tensor], grad: torch.Tensor) -> None:
+        """Every member's weight and bias gradients for ``grad`` [K * twins, B, out], the
+        gradient of a loss with respect to ``forward_kept``'s output, written over the flat
+        gradient buffer: what ``backward()`` accumulates into the zeroed buffer, bit for bit
+        (the same kernels: the weight gradients ``bmm``, the biases' a sum over the batch,
+        ReLU's ``threshold_backward``), without building and walking a graph: 15% off a
+        twin critic's forward and backward (``bench/results/manual_backward_epyc.md``)."""
+        with torch.no_grad():
+            for i in reversed(range(len(self.layers))):
+                (w, b), h = self.layers[i], kept[i]
+                torch.bmm(grad.transpose(1, 2), h, out=w.grad)
+                torch.sum(grad, 1, keepdim=True, out=b.grad)
+                if i:
+                    grad = torch.ops.aten.threshold_backward(torch.bmm(grad, w), h, 0)
+
 
 def _pairs(names: list[str], lone: str) -> list[tuple[str, str]]:
     if lone == "linear":

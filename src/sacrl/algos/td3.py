@@ -11,8 +11,11 @@ paper's mean-squared TD error per critic, to which Adam is invariant. The actor 
 
 Seed k's actor and target actor are member k of stacks over K, its critics and their targets
 members 2k and 2k+1 of stacks over 2K; the seeds share the step counter (they run in
-lockstep). ``precision=bf16`` runs the forward passes under a bfloat16 autocast: hidden
-layers in bf16; Q values, actions, weights and Adam in fp32. TorchRL's ``TD3Loss`` runs
+lockstep). In fp32 the critic step computes its gradients without autograd
+(``StackedMLP.backward_by_hand``: the same kernels, so the same numbers bit for bit, about
+15% off the critics' forward and backward). ``precision=bf16`` runs the forward passes under
+a bfloat16 autocast, through autograd: hidden layers in bf16; Q values, actions, weights and
+Adam in fp32. TorchRL's ``TD3Loss`` runs
 through ``torchrl_loss.py`` (``algo=torchrl_td3``).
 """
 
@@ -63,6 +66,9 @@ class TD3(SeedAlgo):
         self.actor_optimizer = self.adam("actor_optimizer", [(self.actor.flat, actor_lr or lr)])
         self.critic_optimizer = self.adam("critic_optimizer", [(self.q.flat, critic_lr or lr)])
         self.updates = 0  # steps taken; the actor steps when updates % policy_delay == 0
+        # fp32: the critics' gradients without autograd (the same numbers, faster); bf16
+        # keeps autograd under its autocast
+        self.by_hand = precision == "fp32"
         self.last_actor_loss = torch.zeros(self.seeds, device=self.device)
 
     def policy(self, k: int):
@@ -77,15 +83,19 @@ class TD3(SeedAlgo):
         """mid + half tanh(actor(obs)): each seed's bounded action, obs [K, B, o]."""
         return self.act_mid + self.act_half * torch.tanh(actor(obs).float())
 
-    def critic_loss(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
-        """Each seed's sum_i mean_b (Q_i(s, a) - y)^2, y = r + gamma (1 - d) min_i
-        Q'_i(s', a'), a' = clamp(mu'(s') + clamp(noise, -c, c)) (Eq. 14): [K]."""
+    def td_target(self, reward, next_obs, terminated, noise) -> torch.Tensor:
+        """y = r + gamma (1 - d) min_i Q'_i(s', a'), a' = clamp(mu'(s') + clamp(noise, -c,
+        c)) (Eq. 14), without gradients: [K, B]."""
         noise = (noise * self.policy_noise).clamp(-self.noise_clip, self.noise_clip)
         with torch.no_grad():
             next_act = self.action_of(self.actor_target, next_obs) + noise
             next_act = next_act.clamp(self.low, self.high)
             q_next = self.q_target(torch.cat([next_obs, next_act], -1)).squeeze(-1).min(1)[0]
-            y = reward + self.gamma * (1 - terminated) * q_next
+            return reward + self.gamma * (1 - terminated) * q_next
+
+    def critic_loss(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
+        """Each seed's sum_i mean_b (Q_i(s, a) - y)^2 for ``td_target``'s y: [K]."""
+        y = self.td_target(reward, next_obs, terminated, noise)
         q = self.q(torch.cat([obs, act], -1)).squeeze(-1)
         return (q - y[:, None]).pow(2).mean(-1).sum(-1)
 
@@ -105,12 +115,25 @@ class TD3(SeedAlgo):
         return torch.stack([self.last_actor_loss, loss_q], -1)
 
     def update_critic(self, obs, act, reward, next_obs, terminated, noise) -> torch.Tensor:
-        with self.precision:
-            loss = self.critic_loss(obs, act, reward, next_obs, terminated, noise)
-        self.q.flat.data.grad.zero_()
-        loss.sum().backward()
+        if self.by_hand:
+            loss = self.critic_grads_by_hand(obs, act, reward, next_obs, terminated, noise)
+        else:
+            with self.precision:
+                loss = self.critic_loss(obs, act, reward, next_obs, terminated, noise)
+            self.q.flat.data.grad.zero_()
+            loss.sum().backward()
         adam_step(self.critic_optimizer)
         return loss.detach()
+
+    def critic_grads_by_hand(self, obs, act, reward, next_obs, terminated, noise):
+        """``critic_loss`` and its gradients in the critics' buffer, those of ``backward()``
+        bit for bit, the loss's own gradient 2 (Q_i - y) / B written out (fp32 only)."""
+        y = self.td_target(reward, next_obs, terminated, noise)
+        q, kept = self.q.forward_kept(torch.cat([obs, act], -1))
+        err = q.squeeze(-1) - y[:, None]  # [K, 2, B]
+        grad = (err * (2.0 / err.shape[-1])).view(-1, err.shape[-1], 1)
+        self.q.backward_by_hand(kept, grad)
+        return err.pow(2).mean(-1).sum(-1)
 
     def update_actor(self, obs: torch.Tensor) -> torch.Tensor:
         with self.precision:
