@@ -218,10 +218,11 @@ def test_bf16_update_stays_close_to_fp32_and_keeps_fp32_state(env):
 
 
 @pytest.mark.parametrize("seeds, n", [(1, 17), (1, 100), (2, 256)])
-def test_critic_gradients_by_hand_are_autograds_bit_for_bit(env, seeds, n):
-    """fp32 TD3 computes its critics' gradients without autograd (``backward_by_hand``):
-    over updates with actor steps between, every network, Adam moment and loss is the one
-    autograd gives, exactly (batch sizes that are and are not powers of two, 1 and 2 seeds)."""
+def test_gradients_by_hand_are_autograds_bit_for_bit(env, seeds, n):
+    """fp32 TD3 computes its critics' and actor's gradients without autograd
+    (``backward_by_hand``; one member's layers through ``F.linear``, several batched): over
+    5 updates, 3 with an actor step, every network, Adam moment and loss is the one autograd
+    gives, exactly (batch sizes that are and are not powers of two, 1 and 2 seeds)."""
     runs = {}
     for by_hand in (True, False):
         torch.manual_seed(0)
@@ -236,7 +237,9 @@ def test_critic_gradients_by_hand_are_autograds_bit_for_bit(env, seeds, n):
             out = algo.update(batches, [noise] * seeds)
             losses.append(torch.stack([out["loss_qvalue"], out["loss_actor"]]))
         opt = algo.critic_optimizer.state[algo.q.flat.data]
-        runs[by_hand] = (parts(algo), torch.stack(losses), opt["exp_avg"], opt["exp_avg_sq"])
+        opt_actor = algo.actor_optimizer.state[algo.actor.flat.data]
+        moments = [o[m] for o in (opt, opt_actor) for m in ("exp_avg", "exp_avg_sq")]
+        runs[by_hand] = (parts(algo), torch.stack(losses), *moments)
     mine, theirs = runs[True], runs[False]
     for name in mine[0]:
         assert torch.equal(mine[0][name], theirs[0][name]), name

@@ -157,39 +157,82 @@ class StackedMLP:
         out = forward(layers, x, self.fp32_out)
         return out.view(k, self.twins, *out.shape[1:])
 
-    def forward_kept(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
-        """``self(x)`` of every member without autograd, in fp32 (no autocast), with each
-        layer's input kept for ``backward_by_hand``: x [K, B, in] -> ([K, twins, B, out],
-        kept). The same kernels as ``self(x)``, so the same numbers; the batched path only
-        (K x twins >= 2 members)."""
-        k, *rest = x.shape
-        h = x.unsqueeze(1).expand(k, self.twins, *rest).reshape(k * self.twins, *rest)
-        if len(h) < 2:
-            raise ValueError("forward_kept needs 2 or more members (one goes through F.linear)")
+    def forward_kept(self, x: torch.Tensor, twin: int | None = None):
+        """``self(x, twin=twin)`` without autograd, in fp32 (no autocast), with each layer's
+        input kept for ``backward_by_hand``: (the output ``self(x, twin=twin)`` gives, kept).
+        The same kernels as ``self``, so the same numbers: ``F.linear`` for one member,
+        ``baddbmm`` for several."""
+        layers, h = self._members(twin), x
+        if twin is None and self.twins > 1:
+            k, *rest = x.shape
+            h = x.unsqueeze(1).expand(k, self.twins, *rest).reshape(k * self.twins, *rest)
+        lone = len(h) == 1
+        linear = F.linear if lone else _batched_linear
+        if lone:
+            layers, h = _lone(layers), h[0]
         kept = []
         with torch.no_grad():
-            *hidden, (w_out, b_out) = self.layers
+            *hidden, (w_out, b_out) = layers
             for w, b in hidden:
                 kept.append(h)
-                h = torch.relu_(_batched_linear(h, w, b))
+                h = torch.relu_(linear(h, w, b))
             kept.append(h)
-            out = _batched_linear(h, w_out, b_out)
-        return out.view(k, self.twins, *out.shape[1:]), kept
+            out = linear(h, w_out, b_out)
+        if lone:
+            return out.unsqueeze(0), kept
+        if twin is None and self.twins > 1:
+            return out.view(len(x), self.twins, *out.shape[1:]), kept
+        return out, kept
 
-    def backward_by_hand(self, kept: list[torch.Tensor], grad: torch.Tensor) -> None:
-        """Every member's weight and bias gradients for ``grad`` [K * twins, B, out], the
-        gradient of a loss with respect to ``forward_kept``'s output, written over the flat
-        gradient buffer: what ``backward()`` accumulates into the zeroed buffer, bit for bit
-        (the same kernels: the weight gradients ``bmm``, the biases' a sum over the batch,
-        ReLU's ``threshold_backward``), without building and walking a graph: 15% off a
-        twin critic's forward and backward (``bench/results/manual_backward_epyc.md``)."""
+    def backward_by_hand(
+        self, kept, grad, twin: int | None = None, weights: bool = True, inputs: bool = False
+    ):
+        """For ``grad``, the gradient of a loss with respect to ``forward_kept``'s output (its
+        shape): the members' weight and bias gradients written over the flat gradient
+        buffer (``weights``; every member's, so ``twin`` None) and, with ``inputs``, the
+        gradient with respect to the input, returned (else None). What ``backward()``
+        accumulates into the zeroed buffer, bit for bit (the same kernels on the same
+        layouts: ``mm``/``bmm``, the biases' sum over the batch, ReLU's
+        ``threshold_backward``), without building and walking a graph: 15% off a twin
+        critic's forward and backward (``bench/results/manual_backward_epyc.md``)."""
+        lone = kept[0].dim() == 2
+        layers = _lone(self._members(twin)) if lone else self._members(twin)
+        if weights and twin is not None:
+            raise ValueError("backward_by_hand writes every member's gradients: twin=None")
+        if weights:
+            grads = _lone(self.layers_grad()) if lone else self.layers_grad()
+        mm = torch.mm if lone else torch.bmm
+        grad = grad[0] if lone else grad.reshape(-1, *grad.shape[-2:])
         with torch.no_grad():
-            for i in reversed(range(len(self.layers))):
-                (w, b), h = self.layers[i], kept[i]
-                torch.bmm(grad.transpose(1, 2), h, out=w.grad)
-                torch.sum(grad, 1, keepdim=True, out=b.grad)
+            for i in reversed(range(len(layers))):
+                (w, _), h = layers[i], kept[i]
+                if weights:
+                    g_w, g_b = grads[i]
+                    if lone:  # autograd's layout for a transposed mat2 (mm_mat2_backward)
+                        torch.mm(grad.mT, h, out=g_w)
+                    else:  # baddbmm's: the product in [in, out], then transposed
+                        g_w.copy_(torch.bmm(h.mT, grad).mT)
+                    torch.sum(grad, -2, keepdim=not lone, out=g_b)
+                if i == 0 and not inputs:
+                    return None
+                grad = mm(grad, w)
                 if i:
-                    grad = torch.ops.aten.threshold_backward(torch.bmm(grad, w), h, 0)
+                    grad = torch.ops.aten.threshold_backward(grad, h, 0)
+        return grad.unsqueeze(0) if lone else grad
+
+    def _members(self, twin: int | None) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        if twin is None:
+            return self.layers
+        return [(w[twin :: self.twins], b[twin :: self.twins]) for w, b in self.layers]
+
+    def layers_grad(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """Each layer's (weight, bias) gradient: views of the flat gradient buffer."""
+        return [(w.grad, b.grad) for w, b in self.layers]
+
+
+def _lone(layers):
+    """One member's layers as ``F.linear`` takes them: weight [out, in], bias [out]."""
+    return [(w.squeeze(0), b.view(b.shape[-1])) for w, b in layers]
 
 
 def _pairs(names: list[str], lone: str) -> list[tuple[str, str]]:

@@ -11,7 +11,7 @@ paper's mean-squared TD error per critic, to which Adam is invariant. The actor 
 
 Seed k's actor and target actor are member k of stacks over K, its critics and their targets
 members 2k and 2k+1 of stacks over 2K; the seeds share the step counter (they run in
-lockstep). In fp32 the critic step computes its gradients without autograd
+lockstep). In fp32 the critic and actor steps compute their gradients without autograd
 (``StackedMLP.backward_by_hand``: the same kernels, so the same numbers bit for bit, about
 15% off the critics' forward and backward). ``precision=bf16`` runs the forward passes under
 a bfloat16 autocast, through autograd: hidden layers in bf16; Q values, actions, weights and
@@ -66,8 +66,8 @@ class TD3(SeedAlgo):
         self.actor_optimizer = self.adam("actor_optimizer", [(self.actor.flat, actor_lr or lr)])
         self.critic_optimizer = self.adam("critic_optimizer", [(self.q.flat, critic_lr or lr)])
         self.updates = 0  # steps taken; the actor steps when updates % policy_delay == 0
-        # fp32: the critics' gradients without autograd (the same numbers, faster); bf16
-        # keeps autograd under its autocast
+        # fp32: the critics' and the actor's gradients without autograd (the same numbers,
+        # faster); bf16 keeps autograd under its autocast
         self.by_hand = precision == "fp32"
         self.last_actor_loss = torch.zeros(self.seeds, device=self.device)
 
@@ -131,17 +131,34 @@ class TD3(SeedAlgo):
         y = self.td_target(reward, next_obs, terminated, noise)
         q, kept = self.q.forward_kept(torch.cat([obs, act], -1))
         err = q.squeeze(-1) - y[:, None]  # [K, 2, B]
-        grad = (err * (2.0 / err.shape[-1])).view(-1, err.shape[-1], 1)
-        self.q.backward_by_hand(kept, grad)
+        self.q.backward_by_hand(kept, (err * (2.0 / err.shape[-1])).unsqueeze(-1))
         return err.pow(2).mean(-1).sum(-1)
 
     def update_actor(self, obs: torch.Tensor) -> torch.Tensor:
-        with self.precision:
-            loss = self.actor_loss(obs)
-        self.actor.flat.data.grad.zero_()
-        loss.sum().backward()
+        if self.by_hand:
+            loss = self.actor_grads_by_hand(obs)
+        else:
+            with self.precision:
+                loss = self.actor_loss(obs)
+            self.actor.flat.data.grad.zero_()
+            loss.sum().backward()
         adam_step(self.actor_optimizer)
         return loss.detach()
+
+    def actor_grads_by_hand(self, obs: torch.Tensor) -> torch.Tensor:
+        """``actor_loss`` and its gradients in the actor's buffer, those of ``backward()``
+        bit for bit: d(-mean Q_1)/dQ_1 = -1/B back through Q_1 to its action input (the
+        critic's weights get none), the bound (half range, ``tanh_backward``), the actor."""
+        out, kept_actor = self.actor.forward_kept(obs)
+        squashed = torch.tanh(out)
+        act = self.act_mid + self.act_half * squashed
+        q, kept_q = self.q.forward_kept(torch.cat([obs, act], -1), twin=0)
+        grad_q = torch.full_like(q, -1.0 / q.shape[-2])
+        grad_x = self.q.backward_by_hand(kept_q, grad_q, twin=0, weights=False, inputs=True)
+        grad_act = grad_x[..., obs.shape[-1] :] * self.act_half
+        grad_out = torch.ops.aten.tanh_backward(grad_act, squashed)
+        self.actor.backward_by_hand(kept_actor, grad_out)
+        return -q.squeeze(-1).mean(-1)
 
     def update_targets(self) -> None:
         with torch.no_grad():
