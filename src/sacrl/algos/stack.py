@@ -144,45 +144,28 @@ class StackedMLP:
         copy.flat.data.copy_(self.flat.data)
         return copy
 
-    def __call__(self, x: torch.Tensor, *, detach: bool = False, twin: int | None = None):
+    def __call__(self, x: torch.Tensor, *, detach: bool = False, twin: int | None = None,
+                 kept: list | None = None):  # fmt: skip
         """x [K, B, in] -> [K, B, out] (one member a seed, or twin ``twin`` of each pair)
-        or [K, twins, B, out]; ``detach``: the weights held fixed (no gradient to them)."""
-        layers = [(w.detach(), b.detach()) for w, b in self.layers] if detach else self.layers
-        if twin is not None:
-            layers = [(w[twin :: self.twins], b[twin :: self.twins]) for w, b in layers]
+        or [K, twins, B, out]; ``detach``: the weights held fixed (no gradient to them);
+        ``kept``: a list that gets each layer's input (``forward_kept``)."""
+        layers = self._members(twin)
+        if detach:
+            layers = [(w.detach(), b.detach()) for w, b in layers]
         if twin is not None or self.twins == 1:
-            return forward(layers, x, self.fp32_out)
+            return forward(layers, x, self.fp32_out, kept)
         k, *rest = x.shape
         x = x.unsqueeze(1).expand(k, self.twins, *rest).reshape(k * self.twins, *rest)
-        out = forward(layers, x, self.fp32_out)
+        out = forward(layers, x, self.fp32_out, kept)
         return out.view(k, self.twins, *out.shape[1:])
 
     def forward_kept(self, x: torch.Tensor, twin: int | None = None):
-        """``self(x, twin=twin)`` without autograd, in fp32 (no autocast), with each layer's
-        input kept for ``backward_by_hand``: (the output ``self(x, twin=twin)`` gives, kept).
-        The same kernels as ``self``, so the same numbers: ``F.linear`` for one member,
-        ``baddbmm`` for several."""
-        layers, h = self._members(twin), x
-        if twin is None and self.twins > 1:
-            k, *rest = x.shape
-            h = x.unsqueeze(1).expand(k, self.twins, *rest).reshape(k * self.twins, *rest)
-        lone = len(h) == 1
-        linear = F.linear if lone else _batched_linear
-        if lone:
-            layers, h = _lone(layers), h[0]
-        kept = []
+        """``self(x, twin=twin)`` without autograd, with each layer's input kept for
+        ``backward_by_hand``: (the output, kept). In fp32 (no autocast): the kept inputs
+        are what the fp32 gradients need."""
+        kept: list[torch.Tensor] = []
         with torch.no_grad():
-            *hidden, (w_out, b_out) = layers
-            for w, b in hidden:
-                kept.append(h)
-                h = torch.relu_(linear(h, w, b))
-            kept.append(h)
-            out = linear(h, w_out, b_out)
-        if lone:
-            return out.unsqueeze(0), kept
-        if twin is None and self.twins > 1:
-            return out.view(len(x), self.twins, *out.shape[1:]), kept
-        return out, kept
+            return self(x, twin=twin, kept=kept), kept
 
     def backward_by_hand(
         self, kept, grad, twin: int | None = None, weights: bool = True, inputs: bool = False
@@ -242,18 +225,18 @@ def _pairs(names: list[str], lone: str) -> list[tuple[str, str]]:
     return list(zip(names[:half], names[half:], strict=True))
 
 
-def forward(layers, x: torch.Tensor, fp32_out: bool = True) -> torch.Tensor:
+def forward(layers, x: torch.Tensor, fp32_out: bool = True, kept: list | None = None):
     """The stacked forward: ``layers`` [(weight [n, out, in], bias [n, 1, out])], x [n, B, in].
 
     One member runs ``nn.Linear``'s kernel (``addmm``): a lone run's actor or V then gives a
     lone ``nn.Linear``'s numbers at every size (MKL picks other kernels for tiny batched
     matmuls), and a member's acting forward is this one too (x [1, in], or [1, B, in]).
     Under a bf16 autocast (``precision=bf16``) the hidden layers run in bf16, the output
-    layer too unless ``fp32_out``."""
+    layer too unless ``fp32_out``. ``kept``: a list that gets each layer's input ([B, in]
+    with one member)."""
     if len(x) == 1:
-        layers = [(w.squeeze(0), b.view(b.shape[-1])) for w, b in layers]
-        return _layers(F.linear, layers, x[0], fp32_out).unsqueeze(0)
-    return _layers(_batched_linear, layers, x, fp32_out)
+        return _layers(F.linear, _lone(layers), x[0], fp32_out, kept).unsqueeze(0)
+    return _layers(_batched_linear, layers, x, fp32_out, kept)
 
 
 def _batched_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -267,10 +250,14 @@ def _rows_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Ten
     return torch.baddbmm(b.view(1, 1, -1).expand(n, 1, -1), x, w.t().expand(n, -1, -1))
 
 
-def _layers(linear, layers, x: torch.Tensor, fp32_out: bool) -> torch.Tensor:
+def _layers(linear, layers, x: torch.Tensor, fp32_out: bool, kept: list | None = None):
     *hidden, (w_out, b_out) = layers
     for w, b in hidden:
+        if kept is not None:
+            kept.append(x)
         x = torch.relu_(linear(x, w, b))  # in place: the product is not needed again
+    if kept is not None:
+        kept.append(x)
     if not fp32_out or not torch.is_autocast_enabled(x.device.type):  # no context to enter
         return linear(x, w_out, b_out)
     with torch.autocast(x.device.type, enabled=False):
