@@ -20,6 +20,9 @@ taken a minute apart on the same process:
 - ``sb3``: Stable-Baselines3's SAC or TD3 with the same settings (``throughput.sb3_model``),
   its ``learn`` continued for ``--sb3-frames`` frames: frames/s between the chunk's first
   and last step callbacks.
+- ``sacrl_lag`` (with ``--lag``): a second run of the same settings with
+  ``offpolicy.collect_overlap=true`` (the next batch collected in a thread while this one's
+  updates run), evaluation off, chunks as ``sacrl``'s.
 
 Both tools pass their 1,000 random frames and 500 learning frames before the first round.
 Every run is one process at ``--threads`` torch threads, batch 256, each algo's default
@@ -57,6 +60,11 @@ RATIOS = {  # ratio name -> (numerator, denominator); TARGETS' names
 # Beside the targets: sacrl's update against SB3's (its ``train`` call, one gradient step,
 # timed inside the sb3 chunks), and the most sacrl / SB3 could be with a loop that cost
 # nothing beside its update (update / sb3).
+# --lag: the same run with offpolicy.collect_overlap=true (each batch collected in a thread
+# while the previous batch's updates run), evaluation off, against the update and SB3
+LAG = "sacrl_lag"
+LAG_RATIOS = {"lag_over_update": (LAG, "update"), "lag_over_sb3": (LAG, "sb3"),
+              "lag_over_sacrl": (LAG, "sacrl")}  # fmt: skip
 BOUNDS = {"update_over_sb3_update": ("update", "sb3_update"),
           "update_over_sb3": ("update", "sb3")}  # fmt: skip
 
@@ -64,13 +72,14 @@ BOUNDS = {"update_over_sb3_update": ("update", "sb3_update"),
 class Run:
     """A sacrl run of one env and algo in a temporary folder, driven chunk by chunk."""
 
-    def __init__(self, env: str, algo: str, args, stack):
+    def __init__(self, env: str, algo: str, args, stack, extra=()):
         from sacrl.loops.offpolicy import opened_run
         from sacrl.schema import validate
 
         overrides = tp.sacrl_overrides(
             algo, GYM_ID[env], WARMUP, 10**7, args.threads,
-            [*nets(algo), "log_every=1000", f"eval_every={EVAL_EVERY}", "eval_episodes=10"],
+            [*nets(algo), "log_every=1000", f"eval_every={EVAL_EVERY}", "eval_episodes=10",
+             *extra],
         )  # fmt: skip
         cfg = tp.sacrl_config(overrides)
         validate(cfg)
@@ -167,16 +176,22 @@ def cell(env: str, algo: str, args) -> dict:
             "sacrl_eval": lambda: run.frames(EVAL_EVERY, evaluate=True),
             "sb3": lambda: sb3.frames(args.sb3_frames),
         }
-        rates: dict[str, list[float]] = {k: [] for k in KINDS}
+        kinds = KINDS
+        if args.lag:  # a second run of the same settings with collect_overlap on
+            lagged = Run(env, algo, args, stack, ["offpolicy.collect_overlap=true"])
+            chunk[LAG] = lambda: lagged.frames(args.frames, evaluate=False)
+            kinds = (*KINDS, LAG)
+        rates: dict[str, list[float]] = {k: [] for k in kinds}
         for r in range(args.rounds):
-            for kind in KINDS[r % 4 :] + KINDS[: r % 4]:
+            for kind in kinds[r % len(kinds) :] + kinds[: r % len(kinds)]:
                 rates[kind].append(chunk[kind]())
                 print(f"{env} {algo} round {r} {kind}: {rates[kind][-1]:.1f}/s", flush=True)
         lengths = run.eval_lengths()
         rates["sb3_update"] = sb3.update_rates
+    pairs = {**RATIOS, **BOUNDS, **(LAG_RATIOS if args.lag else {})}
     ratios = {
         name: [a / b for a, b in zip(rates[num], rates[den], strict=True)]
-        for name, (num, den) in {**RATIOS, **BOUNDS}.items()
+        for name, (num, den) in pairs.items()
     }
     return {
         "env": env, "algo": algo, "rates": rates, "ratios": ratios,
@@ -195,6 +210,7 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=600, help="sacrl frames a chunk (k x 50)")
     p.add_argument("--sb3-frames", type=int, default=600, help="SB3 frames a chunk")
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--lag", action="store_true", help="also a run with collect_overlap on")
     p.add_argument("--note", default="", help="what else ran on the host")
     p.add_argument("--name", default="end_to_end_ab")
     args = p.parse_args()
@@ -239,6 +255,18 @@ def table(rows: list[dict], meta: dict) -> list[str]:
     for r in rows:
         lines.append(f"| {r['env']} | {r['algo']} | {r['median']['sb3_update']:.1f} | "
                      + " | ".join(f"{r['ratio'][n]:.2f}" for n in BOUNDS) + " |")  # fmt: skip
+    lag = [r for r in rows if LAG in r["median"]]
+    if lag:
+        lines += ["", f"`--lag`: the same run with `offpolicy.collect_overlap=true` ({LAG}, "
+                  "evaluation off, chunks as sacrl's), medians of the rounds' ratios, and "
+                  "every round's lag / sb3:", "",
+                  f"| env | algo | {LAG} f/s | " + " | ".join(LAG_RATIOS) + " | rounds |",
+                  "|---|---|---|---|---|---|---|"]  # fmt: skip
+        for r in lag:
+            each = ", ".join(f"{x:.2f}" for x in r["ratios"]["lag_over_sb3"])
+            lines.append(f"| {r['env']} | {r['algo']} | {r['median'][LAG]:.1f} | "
+                         + " | ".join(f"{r['ratio'][n]:.2f}" for n in LAG_RATIOS)
+                         + f" | {each} |")  # fmt: skip
     lines += ["", "Every round's ratios, and the evaluations' mean episode lengths:", "",
               "| env | algo | " + " | ".join(RATIOS) + " | eval lengths |",
               "|---|---|---|---|---|---|"]  # fmt: skip
