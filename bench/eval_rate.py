@@ -39,9 +39,8 @@ def one_evaluation(env, policy, episodes: int, direct: bool) -> tuple[float, int
     return seconds, round(stats["eval/length_mean"] * episodes), stats
 
 
-def arguments(doc: str, name: str, physics: bool = False) -> argparse.Namespace:
-    """The settings of an evaluation-cost measurement (here, eval_lockstep.py and, with
-    ``physics``, eval_physics_threads.py's ``--physics`` threads)."""
+def arguments(doc: str, name: str) -> argparse.Namespace:
+    """The settings of an evaluation-cost measurement (here and in eval_lockstep.py)."""
     p = argparse.ArgumentParser(description=doc.splitlines()[0])
     p.add_argument("--envs", nargs="+", default=["reacher", "ant"])
     p.add_argument("--algos", nargs="+", default=["sac", "td3"])
@@ -50,8 +49,6 @@ def arguments(doc: str, name: str, physics: bool = False) -> argparse.Namespace:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--name", default=name)
     p.add_argument("--note", default="", help="what else ran on the host")
-    if physics:
-        p.add_argument("--physics", type=int, default=2, help="physics threads against 1")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     return args
