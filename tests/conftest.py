@@ -47,13 +47,3 @@ def metrics_rows(run_dir) -> list[dict[str, str]]:
 
     with open(run_dir / "metrics.csv", newline="") as f:
         return list(csv.DictReader(f))
-
-
-@pytest.fixture
-def physics_threads():
-    """Sets ``envs.batched``'s physics threads for one test; puts the count back after."""
-    from sacrl.envs import batched
-
-    before = batched.physics_threads()
-    yield batched.set_physics_threads
-    batched.set_physics_threads(before)

@@ -19,7 +19,6 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from sacrl import checkpoint as ckpt
-from sacrl.envs.batched import set_physics_threads
 from sacrl.errors import ConfigError, FolderInUse
 from sacrl.loggers import make_loggers
 from sacrl.metrics import MetricsFile, read_metrics
@@ -133,12 +132,7 @@ def default_threads() -> int:
 
 
 def set_threads(threads: int | None) -> None:
-    """The run's torch threads, and as many for a batch's physics (``envs.batched``: the
-    evaluation's episodes side by side, ES's lockstep members), which runs while the update
-    does not."""
-    n = int(threads) if threads else default_threads()
-    torch.set_num_threads(n)
-    set_physics_threads(n)
+    torch.set_num_threads(int(threads) if threads else default_threads())
 
 
 def eval_render_size(cfg: DictConfig) -> tuple[int, int] | None:

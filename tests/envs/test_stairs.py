@@ -329,11 +329,8 @@ def test_step_is_the_scalar_stairs_step_bit_for_bit(kwargs):
     assert ended >= 2  # falls (and, with terminate_at_target, the cube) were among them
 
 
-@pytest.mark.parametrize("threads", [1, 2, 3])
-def test_step_many_is_each_envs_step(threads, physics_threads):
-    """ES's lockstep call on 5 envs at once gives each env what its own ``step`` gives, its
-    physics on one thread or spread over several (``batched.set_physics_threads``)."""
-    physics_threads(threads)
+def test_step_many_is_each_envs_step():
+    """ES's lockstep call on 5 envs at once gives each env what its own ``step`` gives."""
     batch = [AntStairsEnv() for _ in range(5)]
     lone = [AntStairsEnv() for _ in range(5)]
     for k, (a, b) in enumerate(zip(batch, lone, strict=True)):

@@ -28,7 +28,7 @@ import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
 
-from sacrl.envs.batched import StepsMany, each_env
+from sacrl.envs.batched import StepsMany
 
 ENV_ID = "sacrl/AntLegs-v0"
 LEGS = (1, 2, 3, 4)
@@ -133,9 +133,7 @@ class AntLegsEnv(StepsMany, AntEnv):
         before, after = np.empty((n, 2)), np.empty((n, 2))
         qpos, qvel = np.empty((n, model.nq)), np.empty((n, model.nv))
         cfrc = np.empty((n, model.nbody, 6))
-
-        def physics(i: int) -> None:  # the per-env Python is kept to the physics calls
-            env = envs[i]
+        for i, env in enumerate(envs):  # the per-member Python is kept to the physics calls
             model, data = env.model, env.data
             before[i] = data.xpos[body, :2]
             data.ctrl[:] = actions[i]
@@ -147,8 +145,6 @@ class AntLegsEnv(StepsMany, AntEnv):
                 data.qvel,
                 data.cfrc_ext,
             )
-
-        each_env(n, physics)
         velocity = (after - before) / first._step_dt
         contact = np.clip(cfrc, *first._contact_force_range)
         parts = [qpos[:, 2:] if first._exclude_current_positions_from_observation else qpos, qvel]

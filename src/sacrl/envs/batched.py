@@ -6,65 +6,11 @@ with one row per env (the physics per env, the rest once for the batch). ES's lo
 rollouts call it on a batch of members (``loops/evolution/population.py``), the evaluation
 on its episodes side by side (``sacrl.evaluation``); everything else calls ``step``, which is
 the same function on a batch of one, so the env has one definition of its step.
-
-A batch's physics can run on several threads (``set_physics_threads``; a run sets it to its
-``threads``): MuJoCo's ``mj_step`` releases Python's lock, so the envs of a batch step side by
-side, each on its own data, to the same numbers as one after another.
 """
 
 from __future__ import annotations
 
-import os
-from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
-
-_threads = 1
-_pool: tuple[int, ThreadPoolExecutor] | None = None  # (the process that made it, the pool)
-
-
-def set_physics_threads(threads: int) -> None:
-    """How many threads ``each_env`` spreads a batch's physics over (1: the calling one)."""
-    global _threads
-    if int(threads) < 1:
-        raise ValueError(f"physics threads must be >= 1, got {threads}")
-    _threads = int(threads)
-
-
-def physics_threads() -> int:
-    return _threads
-
-
-def each_env(n: int, step: Callable[[int], None]) -> None:
-    """``step(i)`` for i in 0..n-1, in ``physics_threads()`` contiguous parts side by side
-    (the calling thread takes the first). ``step(i)`` must touch only env i and row i of
-    its outputs. Bench: 10 Ant envs' steps took 1.46 ms on 2 threads against 2.82 ms on
-    one (2-core EPYC, quiet)."""
-    parts = min(_threads, n)
-    if parts < 2:
-        for i in range(n):
-            step(i)
-        return
-    bounds = [n * k // parts for k in range(parts + 1)]
-
-    def run(k: int) -> None:
-        for i in range(bounds[k], bounds[k + 1]):
-            step(i)
-
-    futures = [_executor().submit(run, k) for k in range(1, parts)]
-    run(0)
-    for future in futures:
-        future.result()
-
-
-def _executor() -> ThreadPoolExecutor:
-    """The pool of helper threads, made again in a forked child (threads do not survive a
-    fork) and when ``_threads`` grew."""
-    global _pool
-    if _pool is None or _pool[0] != os.getpid() or _pool[1]._max_workers < _threads - 1:
-        _pool = (os.getpid(), ThreadPoolExecutor(_threads - 1, "sacrl-physics"))
-    return _pool[1]
 
 
 def row(info: dict[str, np.ndarray], i: int = 0) -> dict:

@@ -49,7 +49,7 @@ from gymnasium import utils
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
 from gymnasium.spaces import Box
 
-from sacrl.envs.batched import StepsMany, each_env, row
+from sacrl.envs.batched import StepsMany, row
 
 ENV_ID = "sacrl/AntStairs-v0"
 STEP_RGBA = (0.55, 0.6, 0.7, 1.0)
@@ -304,17 +304,13 @@ class AntStairsEnv(StepsMany, AntEnv):
         qpos, qvel = np.empty((n, model.nq)), np.empty((n, model.nv))
         cfrc = np.empty((n, model.nbody, 6))
         start = np.empty((n, model.nq))
-
-        def physics(i: int) -> None:  # the per-env Python is kept to the physics calls
-            env = envs[i]
+        for i, env in enumerate(envs):  # the per-env Python is kept to the physics calls
             model, data = env.model, env.data
             start[i] = data.qpos
             data.ctrl[:] = actions[i]
             mujoco.mj_step(model, data, nstep=env.frame_skip)
             mujoco.mj_rnePostConstraint(model, data)  # as gymnasium's MujocoEnv does
             qpos[i], qvel[i], cfrc[i] = data.qpos, data.qvel, data.cfrc_ext
-
-        each_env(n, physics)
         before, after = first.distances(start), first.distances(qpos)
         under = first.stairs.steps_under(qpos)
         healthy = first.healthy(qpos, qvel, under)

@@ -29,7 +29,7 @@ import gymnasium as gym
 import numpy as np
 
 from sacrl.algos.es import Generation, PolicySpec, normalise
-from sacrl.envs.batched import batched_step, set_physics_threads
+from sacrl.envs.batched import batched_step
 from sacrl.errors import MissingDependency
 from sacrl.loops.common import die_with_parent
 
@@ -179,7 +179,6 @@ def _serve(conn, env_cfg, spec, batch_size, parent_pid) -> None:
     # Ctrl-C reaches the whole process group: the parent finishes the generation and stops
     # (GracefulStop), so its workers must not die of it mid-generation.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    set_physics_threads(1)  # a worker a core: its members' physics on its own thread
     worker = SliceWorker(env_cfg, spec, batch_size)
     try:
         while (msg := conn.recv()) is not None:
