@@ -161,8 +161,8 @@ class StackedMLP:
 
     def forward_kept(self, x: torch.Tensor, twin: int | None = None):
         """``self(x, twin=twin)`` without autograd, with each layer's input kept for
-        ``backward_by_hand``: (the output, kept). In fp32 (no autocast): the kept inputs
-        are what the fp32 gradients need."""
+        ``backward_by_hand``: (the output, kept). For fp32 (TD3 calls it only there): under
+        a bf16 autocast the kept inputs would be bf16, not what autograd would keep."""
         kept: list[torch.Tensor] = []
         with torch.no_grad():
             return self(x, twin=twin, kept=kept), kept
