@@ -81,11 +81,19 @@ def envs_info_keys(env_name: str) -> list[str]:
 
 
 def test_terminations_and_infos_on_the_three_leg_ant():
-    """Ant falls (terminated, not truncated) and the 3-leg env's info column is read."""
-    direct, *_ = batches("sac", "ant_3leg", True, "offpolicy.init_random_frames=0")
-    torchrl, *_ = batches("sac", "ant_3leg", False, "offpolicy.init_random_frames=0")
+    """Ant falls (terminated, not truncated) and the 3-leg env's info column is read.
+
+    Whether an untrained policy's ant falls below Ant's own 0.2 m within 600 frames depends
+    on the float path of the host (it did on AMD EPYC, not on an Intel Xeon). A 0.5 m floor
+    makes the falls certain on any host: a three-legged ant that nothing holds up sinks
+    below 0.5 m within about 60 steps of a reset (zero action: 20-60 steps)."""
+    sink = ("offpolicy.init_random_frames=0", "+env.kwargs.healthy_z_range=[0.5,1.0]")
+    direct, *_ = batches("sac", "ant_3leg", True, *sink)
+    torchrl, *_ = batches("sac", "ant_3leg", False, *sink)
     assert_same_batches(direct, torchrl)
-    assert direct["next", "terminated"].any()  # an ant fell within 600 frames
+    terminated, truncated = direct["next", "terminated"], direct["next", "truncated"]
+    assert int(terminated.sum()) >= 3  # several falls, each followed by a reset
+    assert not (terminated & truncated).any()
     assert (direct["next", "working_legs"] == 3).all()
 
 
