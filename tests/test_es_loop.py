@@ -4,6 +4,7 @@ continues the same generations, backends and worker counts agree, bad settings a
 from __future__ import annotations
 
 import csv
+import json
 
 import gymnasium as gym
 import numpy as np
@@ -130,6 +131,26 @@ def test_resume_continues_the_same_generations(tmp_path):
     train(make_cfg(*common, "total_frames=800", f"resume={split}"), split)
     assert rows(split) == rows(whole) and len(rows(whole)) >= 4
     assert torch.equal(theta(split), theta(whole))
+
+
+def test_a_resume_may_spread_the_population_over_more_workers(tmp_path):
+    """ES's generations do not depend on the worker count, so a resume may change it (to use
+    the cores a finished run beside it left idle) and still continue the same run."""
+    common = [*ES_TINY, "env=ant", "env.max_episode_steps=30", "algo.sigma=0.3"]
+    whole, split = tmp_path / "whole", tmp_path / "split"
+    train(make_cfg(*common, "total_frames=800"), whole)
+    train(make_cfg(*common, "total_frames=400"), split)
+    train(make_cfg(*common, "total_frames=800", "algo.workers=2", f"resume={split}"), split)
+    assert rows(split) == rows(whole) and torch.equal(theta(split), theta(whole))
+    (entry,) = [json.loads(line) for line in (split / "resumes.jsonl").read_text().splitlines()]
+    assert entry["changed"] == {"algo.workers": [1, 2], "total_frames": [400, 800]}
+
+
+def test_a_resume_may_not_change_the_population(tmp_path):
+    train(make_cfg(*ES_TINY, "env=reacher"), tmp_path)
+    bad = make_cfg(*ES_TINY, "env=reacher", "algo.population=8", f"resume={tmp_path}")
+    with pytest.raises(ConfigError, match=r"^algo.population=8 is invalid on resume.*workers"):
+        train(bad, tmp_path)
 
 
 def test_stop_request_checkpoints_and_reports_interrupted(tmp_path):

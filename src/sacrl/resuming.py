@@ -16,11 +16,13 @@ from omegaconf import DictConfig, OmegaConf
 from sacrl.errors import ConfigError
 
 RESUMES = "resumes.jsonl"
-# What a resume may change: the budget, the periods, loggers, progress, threads and where
-# the evaluation runs. Anything
-# else would make the folder's results a mix of two configs.
+# What a resume may change: the budget, the periods, loggers, progress, threads, where the
+# evaluation runs and how many processes ES's population is spread over (its generations
+# do not depend on it: tests/test_es_loop.py). Anything else would make the folder's
+# results a mix of two configs. A dotted name allows that key alone, a plain one its subtree.
 RESUMABLE = ("total_frames", "log_every", "eval_every", "ckpt_every", "logger", "progress",
-             "threads", "resume", "init_from", "eval_overlap")  # fmt: skip
+             "threads", "eval_overlap", "algo.workers")  # fmt: skip
+NOT_SETTINGS = ("resume", "init_from")  # the command's own keys, not the run's
 
 
 # The off-policy loop's keys, which folders written before they moved under ``offpolicy``
@@ -122,10 +124,10 @@ def resume_changes(run_dir: Path, cfg: DictConfig) -> dict[str, tuple[Any, Any]]
     changes = {k: (old.get(k), new.get(k)) for k in old.keys() | new.keys()}
     changes = {k: v for k, v in sorted(changes.items()) if v[0] != v[1]}
     for key, (was, now) in changes.items():
-        if key.split(".")[0] not in RESUMABLE:
+        if key not in RESUMABLE and key.split(".")[0] not in RESUMABLE + NOT_SETTINGS:
             raise ConfigError(
                 f"{key}={now} is invalid on resume: this run was trained with {key}={was}, and a "
-                f"resume may change only {', '.join(RESUMABLE[:-2])}; start a new run instead"
+                f"resume may change only {', '.join(RESUMABLE)}; start a new run instead"
             )
     return changes
 
