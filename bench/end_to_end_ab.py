@@ -23,6 +23,9 @@ taken a minute apart on the same process:
 - ``sacrl_lag`` (with ``--lag``): a second run of the same settings with
   ``offpolicy.collect_overlap=true`` (the next batch collected in a thread while this one's
   updates run), evaluation off, chunks as ``sacrl``'s.
+- ``sacrl_eval_thread`` (with ``--eval-thread``): a second run of the same settings with
+  ``eval_overlap=thread`` (the evaluation in a thread beside training), chunks as
+  ``sacrl_eval``'s; a chunk's time runs until its evaluation's row is in.
 
 Both tools pass their 1,000 random frames and 500 learning frames before the first round.
 Every run is one process at ``--threads`` torch threads, batch 256, each algo's default
@@ -65,6 +68,11 @@ RATIOS = {  # ratio name -> (numerator, denominator); TARGETS' names
 LAG = "sacrl_lag"
 LAG_RATIOS = {"lag_over_update": (LAG, "update"), "lag_over_sb3": (LAG, "sb3"),
               "lag_over_sacrl": (LAG, "sacrl")}  # fmt: skip
+# --eval-thread: the same run with eval_overlap=thread, the default evaluation, against the
+# update and the in-loop evaluation
+EVAL_THREAD = "sacrl_eval_thread"
+EVAL_THREAD_RATIOS = {"eval_thread_over_update": (EVAL_THREAD, "update"),
+                      "eval_thread_over_eval": (EVAL_THREAD, "sacrl_eval")}  # fmt: skip
 BOUNDS = {"update_over_sb3_update": ("update", "sb3_update"),
           "update_over_sb3": ("update", "sb3")}  # fmt: skip
 
@@ -97,6 +105,7 @@ class Run:
         def stop() -> bool:
             if self.loop.counters.frames < end:
                 return False
+            self.lane.write_rows(block=True)  # an overlapped evaluation's row is in
             granted.setdefault("t", time.perf_counter())
             return True
 
@@ -180,7 +189,11 @@ def cell(env: str, algo: str, args) -> dict:
         if args.lag:  # a second run of the same settings with collect_overlap on
             lagged = Run(env, algo, args, stack, ["offpolicy.collect_overlap=true"])
             chunk[LAG] = lambda: lagged.frames(args.frames, evaluate=False)
-            kinds = (*KINDS, LAG)
+            kinds = (*kinds, LAG)
+        if args.eval_thread:  # a second run of the same settings, evaluating in a thread
+            threaded = Run(env, algo, args, stack, ["eval_overlap=thread"])
+            chunk[EVAL_THREAD] = lambda: threaded.frames(EVAL_EVERY, evaluate=True)
+            kinds = (*kinds, EVAL_THREAD)
         rates: dict[str, list[float]] = {k: [] for k in kinds}
         for r in range(args.rounds):
             for kind in kinds[r % len(kinds) :] + kinds[: r % len(kinds)]:
@@ -188,7 +201,8 @@ def cell(env: str, algo: str, args) -> dict:
                 print(f"{env} {algo} round {r} {kind}: {rates[kind][-1]:.1f}/s", flush=True)
         lengths = run.eval_lengths()
         rates["sb3_update"] = sb3.update_rates
-    pairs = {**RATIOS, **BOUNDS, **(LAG_RATIOS if args.lag else {})}
+    pairs = {**RATIOS, **BOUNDS, **(LAG_RATIOS if args.lag else {}),
+             **(EVAL_THREAD_RATIOS if args.eval_thread else {})}  # fmt: skip
     ratios = {
         name: [a / b for a, b in zip(rates[num], rates[den], strict=True)]
         for name, (num, den) in pairs.items()
@@ -211,6 +225,7 @@ def main() -> None:
     p.add_argument("--sb3-frames", type=int, default=600, help="SB3 frames a chunk")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--lag", action="store_true", help="also a run with collect_overlap on")
+    p.add_argument("--eval-thread", action="store_true", help="also a run with eval_overlap=thread")
     p.add_argument("--note", default="", help="what else ran on the host")
     p.add_argument("--name", default="end_to_end_ab")
     args = p.parse_args()
@@ -266,6 +281,18 @@ def table(rows: list[dict], meta: dict) -> list[str]:
             each = ", ".join(f"{x:.2f}" for x in r["ratios"]["lag_over_sb3"])
             lines.append(f"| {r['env']} | {r['algo']} | {r['median'][LAG]:.1f} | "
                          + " | ".join(f"{r['ratio'][n]:.2f}" for n in LAG_RATIOS)
+                         + f" | {each} |")  # fmt: skip
+    threaded = [r for r in rows if EVAL_THREAD in r["median"]]
+    if threaded:
+        lines += ["", f"`--eval-thread`: the same run with `eval_overlap=thread` ({EVAL_THREAD}, "
+                  "the default evaluation, chunks as sacrl_eval's), medians of the rounds' "
+                  "ratios, and every round's thread / in-loop evaluation:", "",
+                  f"| env | algo | {EVAL_THREAD} f/s | " + " | ".join(EVAL_THREAD_RATIOS)
+                  + " | rounds |", "|---|---|---|---|---|---|"]  # fmt: skip
+        for r in threaded:
+            each = ", ".join(f"{x:.2f}" for x in r["ratios"]["eval_thread_over_eval"])
+            lines.append(f"| {r['env']} | {r['algo']} | {r['median'][EVAL_THREAD]:.1f} | "
+                         + " | ".join(f"{r['ratio'][n]:.2f}" for n in EVAL_THREAD_RATIOS)
                          + f" | {each} |")  # fmt: skip
     lines += ["", "Every round's ratios, and the evaluations' mean episode lengths:", "",
               "| env | algo | " + " | ".join(RATIOS) + " | eval lengths |",

@@ -20,8 +20,9 @@ eval_episodes: 10
 eval_video: false          # also one MP4 of the deterministic policy per evaluation, in
                            # videos/ (and in the wandb run with logger=wandb)
 video_size: [320, 240]     # width, height of those videos
-eval_overlap: false        # true: evaluate in a child process while training goes on (the
-                           # off-policy loop); the same numbers, rows written when they come in
+eval_overlap: false        # evaluate while training goes on (the off-policy loop): thread (in
+                           # this process) | process (a child; true means the same) | false;
+                           # the same numbers either way, rows written when they come in
 ckpt_every: 10000          # ckpt/last.pt (also written at the end and on Ctrl-C/SIGTERM)
 
 # The off-policy loop (sac, sac_v, td3 and the TorchRL losses); algo=es has its own keys

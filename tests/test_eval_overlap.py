@@ -1,6 +1,7 @@
-"""``eval_overlap=true``: the evaluation runs in a child process beside training and gives
-the in-process evaluation's numbers (rows, ``best.pt``, videos, a leg switch, a seed group);
-a resume and a kill -9 keep them; a failure in the child stops the run with its traceback."""
+"""``eval_overlap=process`` (or ``true``) and ``eval_overlap=thread``: the evaluation runs
+in a child process or a thread beside training and gives the in-process evaluation's numbers
+(rows, ``best.pt``, videos, a leg switch, a seed group); a resume and a kill -9 keep them; a
+failure in the child stops the run with its traceback."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from sacrl import checkpoint as ckpt
 from sacrl.errors import ConfigError
 from sacrl.loops.common import Counters
 from sacrl.loops.eval_process import EvalProcess, EvalProcessError, EvalSpec
+from sacrl.loops.eval_thread import EvalThread
 from sacrl.run import train
 from sacrl.schema import validate
 from tests.conftest import TINY, make_cfg
@@ -38,11 +40,14 @@ CASES = {
 }
 
 
-def both(tmp_path: Path, *overrides: str) -> tuple[Path, Path]:
-    """The same run with the evaluation in this process and in its own."""
+MODES = ["true", "thread"]  # the child process (true = process) and a thread
+
+
+def both(tmp_path: Path, *overrides: str, mode: str = "true") -> tuple[Path, Path]:
+    """The same run with the evaluation in the loop and overlapped (``mode``)."""
     inline, child = tmp_path / "inline", tmp_path / "child"
     train(make_cfg(*overrides, "eval_overlap=false"), inline)
-    train(make_cfg(*overrides, "eval_overlap=true"), child)
+    train(make_cfg(*overrides, f"eval_overlap={mode}"), child)
     return inline, child
 
 
@@ -61,11 +66,12 @@ def assert_same_run(inline: Path, child: Path) -> None:
 
 
 # the TorchRL actor's case (about 20 s) runs with the slow tests
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize(
     "case", [pytest.param(c, marks=pytest.mark.slow) if c == "torchrl-sac" else c for c in CASES]
 )
-def test_the_evaluation_process_gives_the_in_process_numbers(case, tmp_path):
-    inline, child = both(tmp_path, *CASES[case])
+def test_the_overlapped_evaluation_gives_the_in_process_numbers(case, mode, tmp_path):
+    inline, child = both(tmp_path, *CASES[case], mode=mode)
     assert_same_run(inline, child)
     evals = [r for r in rows(child) if r["eval/return_mean"]]
     assert len(evals) >= 2
@@ -74,22 +80,25 @@ def test_the_evaluation_process_gives_the_in_process_numbers(case, tmp_path):
         assert [float(x) for x in at_switch] == [4.0, 3.0]
 
 
-def test_a_seed_group_evaluates_every_seed_in_its_own_process(tmp_path):
-    inline, child = both(tmp_path, "seeds_per_process=2", "seed=5")
+@pytest.mark.parametrize("mode", MODES)
+def test_a_seed_group_evaluates_every_seed_overlapped(mode, tmp_path):
+    inline, child = both(tmp_path, "seeds_per_process=2", "seed=5", mode=mode)
     for seed in ("seed5", "seed6"):
         assert_same_run(inline / seed, child / seed)
 
 
-def test_rows_between_evaluations_keep_their_order(tmp_path):
+@pytest.mark.parametrize("mode", MODES)
+def test_rows_between_evaluations_keep_their_order(mode, tmp_path):
     """Rows logged while an evaluation is out wait for it: frames never go backwards."""
-    inline, child = both(tmp_path, "log_every=50", "eval_every=100", "total_frames=400")
+    inline, child = both(tmp_path, "log_every=50", "eval_every=100", "total_frames=400", mode=mode)
     frames = [int(r["frames"]) for r in rows(child)]
     assert frames == sorted(frames) == list(range(50, 401, 50))
     assert rows(child) == rows(inline)
 
 
-def test_videos_are_recorded_in_the_evaluation_process(tmp_path):
-    inline, child = both(tmp_path, "eval_video=true", "video_size=[96,64]")
+@pytest.mark.parametrize("mode", MODES)
+def test_videos_are_recorded_by_the_overlapped_evaluation(mode, tmp_path):
+    inline, child = both(tmp_path, "eval_video=true", "video_size=[96,64]", mode=mode)
     made = sorted(p.name for p in (child / "videos").glob("*.mp4"))
     assert made == sorted(p.name for p in (inline / "videos").glob("*.mp4"))
     assert made == ["eval_000000150.mp4", "eval_000000300.mp4"]
@@ -97,11 +106,12 @@ def test_videos_are_recorded_in_the_evaluation_process(tmp_path):
         assert (child / "videos" / name).stat().st_size > 1000
 
 
-def test_a_resume_may_switch_the_overlap_and_continues_exactly(tmp_path):
+@pytest.mark.parametrize("mode", MODES)
+def test_a_resume_may_switch_the_overlap_and_continues_exactly(mode, tmp_path):
     whole, split = tmp_path / "whole", tmp_path / "split"
     common = ["offpolicy.frames_per_batch=25"]
     train(make_cfg(*common, "total_frames=350"), whole)
-    train(make_cfg(*common, "total_frames=175", "eval_overlap=true"), split)
+    train(make_cfg(*common, "total_frames=175", f"eval_overlap={mode}"), split)
     train(make_cfg(*common, "total_frames=350", f"resume={split}"), split)
     assert without_final_eval(rows(split), 175) == rows(whole)
     assert torch.equal(
@@ -195,8 +205,23 @@ def test_a_ctrl_c_while_the_evaluation_process_starts_leaves_it_working(tmp_path
         process.close()
 
 
-def test_es_refuses_the_evaluation_process_naming_the_key():
+@pytest.mark.parametrize("mode", MODES)
+def test_es_refuses_the_overlapped_evaluation_naming_the_key(mode):
     es = ["algo=es", "algo.population=6", "algo.eval_every_generations=2", "total_frames=600"]
     validate(make_cfg(*es))
     with pytest.raises(ConfigError, match="eval_overlap"):
-        validate(make_cfg(*es, "eval_overlap=true"))
+        validate(make_cfg(*es, f"eval_overlap={mode}"))
+
+
+def test_a_misspelt_overlap_is_refused_naming_the_key():
+    with pytest.raises(ConfigError, match="eval_overlap"):
+        validate(make_cfg("eval_overlap=threads"))
+
+
+def test_an_evaluation_thread_that_cannot_build_its_env_raises_at_the_result(tmp_path):
+    evaluator = EvalThread(spec_for(tmp_path, id="sacrl/NoSuchEnv-v0"), sink=None)
+    try:
+        with pytest.raises(Exception, match="NoSuchEnv"):
+            evaluator.start(_Stub(), Counters(frames=150)).result()
+    finally:
+        evaluator.close()

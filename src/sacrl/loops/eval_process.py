@@ -194,8 +194,9 @@ class _Methods:
         return lambda *args: self._process.call(method, *args)
 
 
-class _Videos:
-    """The child's sink: records a video at each evaluation, for the parent to publish."""
+class VideoRecorder:
+    """The evaluation's sink away from the loop: records a video at each evaluation, for the
+    loop to publish when it takes the statistics."""
 
     def __init__(self, spec: EvalSpec):
         self.spec = spec
@@ -213,7 +214,7 @@ def serve(conn, spec: EvalSpec, parent_pid: int) -> None:
     die_with_parent(parent_pid)  # a kill -9 of the run leaves no evaluation behind
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C: the parent drains and closes us
     torch.set_num_threads(1)
-    env, videos = None, _Videos(spec)
+    env, videos = None, VideoRecorder(spec)
     try:
         env = make_env(spec.env_cfg, seed=spec.seed, device="cpu", render_size=spec.render_size)
         evaluator = Evaluator(env, spec.episodes, spec.seed, spec.info_keys, spec.ckpt_dir, videos)
@@ -235,7 +236,7 @@ def serve(conn, spec: EvalSpec, parent_pid: int) -> None:
             env.close()
 
 
-def answer(evaluator: Evaluator, videos: _Videos, message: tuple) -> Any:
+def answer(evaluator: Evaluator, videos: VideoRecorder, message: tuple) -> Any:
     kind, *args = message
     if kind == "eval":
         policy, algo_state, counters = args

@@ -73,7 +73,7 @@ class Run(Strict):
     eval_every: Count
     eval_episodes: PositiveInt
     eval_video: bool
-    eval_overlap: bool
+    eval_overlap: bool | Literal["process", "thread"]  # true = "process"
     video_size: Size
     ckpt_every: Count
     progress: Literal["auto"] | bool
@@ -147,8 +147,8 @@ class Run(Strict):
 
     def _evolution(self, algo: Algo) -> None:
         if self.eval_overlap:
-            rule = "the evaluation process is the off-policy loop's; algo=es evaluates in its own"
-            raise bad("eval_overlap", True, rule)
+            rule = "the overlapped evaluation is the off-policy loop's; algo=es has its own"
+            raise bad("eval_overlap", self.eval_overlap, rule)
         if self.env.switches_legs():
             raise bad(
                 "env.disable_at",

@@ -19,6 +19,7 @@ from sacrl.envs import make_env, make_train_env
 from sacrl.errors import FolderInUse
 from sacrl.loops.common import Evaluator
 from sacrl.loops.eval_process import EvalProcess, EvalSpec
+from sacrl.loops.eval_thread import EvalThread
 from sacrl.loops.offpolicy.collect import make_collector
 from sacrl.loops.offpolicy.loop import Lane, OffPolicyLoop, Schedule
 from sacrl.loops.offpolicy.seeds import (
@@ -64,6 +65,11 @@ def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
     )
 
 
+# eval_overlap: where the evaluation runs beside training (true, from before "thread"
+# existed, is the child process); false evaluates in the loop.
+OVERLAPPED = {True: EvalProcess, "process": EvalProcess, "thread": EvalThread}
+
+
 def build_lane(
     cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory=None, stream=NO_STREAM
 ) -> Lane:
@@ -74,16 +80,17 @@ def build_lane(
     train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.offpolicy.env_workers)
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
     schedule = make_schedule(cfg)
-    if cfg.get("eval_overlap"):
+    overlapped = OVERLAPPED.get(cfg.get("eval_overlap"))
+    if overlapped is not None:
         spec = EvalSpec(env_cfg, eval_seed, cfg.eval_episodes, schedule.info_keys,
                         str(run_dir / "ckpt"), eval_render_size(cfg),
                         sink.video_dir and str(sink.video_dir), sink.video_seed)  # fmt: skip
-        evaluator = EvalProcess(spec, sink)  # starts while this process builds the rest
+        evaluator = overlapped(spec, sink)  # starts while this thread builds the rest
     eval_env = make_env(env_cfg, seed=eval_seed, device="cpu", render_size=eval_render_size(cfg))
     # Shapes from the unbatched eval env: a ParallelEnv's specs lead with the worker dim.
     algo = (algo_factory or seed_factory(cfg, 0, 1, {}))(eval_env, device=device)
-    if cfg.get("eval_overlap"):
-        eval_env.close()  # the evaluation process has its own
+    if overlapped is not None:
+        eval_env.close()  # the overlapped evaluation has its own
     else:
         evaluator = Evaluator(
             eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys, run_dir / "ckpt", sink
