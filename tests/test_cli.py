@@ -115,3 +115,23 @@ def test_the_log_is_plain_text_and_names_the_seed_and_folder_first(tmp_path):
     run_dir = Path(out.stdout.split("results in")[-1].strip())
     log = (run_dir / "app.log").read_text()
     assert "\033[" not in log and "seed 7, frames 150: eval return" in log
+
+
+ES_CLI = ["algo=es", "env=reacher", "algo.population=6", "algo.hidden_sizes=[8,8]",
+          "algo.eval_every_generations=2", "algo.workers=1", "eval_episodes=1",
+          "ckpt_every=0"]  # fmt: skip
+
+
+def test_a_resume_sets_a_key_that_the_default_groups_lack(tmp_path):
+    """Hydra composes the command line with the default groups (algo=sac, which has no
+    ``workers``) before sacrl reads the run's own config: ES's ``algo.workers`` still resumes."""
+    run_dir = tmp_path / "run"
+    first = sacrl(*ES_CLI, "total_frames=600", f"hydra.run.dir={run_dir}", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    out = sacrl(f"resume={run_dir}", "algo.workers=2", "total_frames=1200", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "done after 1200 frames" in out.stdout
+    resumes = (run_dir / "resumes.jsonl").read_text()
+    assert '"algo.workers": [1, 2]' in resumes and '"total_frames": [600, 1200]' in resumes
+    group = sacrl(f"resume={run_dir}", "algo=td3", cwd=tmp_path)
+    assert group.returncode == 2 and "keeps its config groups" in group.stderr

@@ -183,10 +183,28 @@ def moved_key(args: list[str]) -> str | None:
     return None
 
 
+def resume_args(args: list[str]) -> list[str]:
+    """A resume's overrides of keys inside a group (``algo.workers=2``) as Hydra's
+    override-or-add (``++algo.workers=2``). Hydra applies them to the default groups
+    (``algo=sac``, ...) before sacrl reads the run's own config, so a key of the run's groups
+    that the defaults lack (ES's ``algo.workers``) would fail there; ``resumed_config`` takes
+    them as plain ``key=value`` on the saved config. Group choices (``algo=td3``), top-level
+    keys and Hydra's own stay as they are."""
+    if not any(a.startswith("resume=") for a in args):
+        return args
+    return [f"++{a}" if _in_a_group(a) else a for a in args]
+
+
+def _in_a_group(arg: str) -> bool:
+    key, sep, _ = arg.partition("=")
+    return bool(sep) and "." in key and not key.startswith(("+", "~", "-", "hydra."))
+
+
 def main() -> int:
     moved = moved_key(sys.argv[1:])
     if moved is not None:
         print(f"sacrl: error: {moved}", file=sys.stderr)
         return EXIT["config"]
+    sys.argv[1:] = resume_args(sys.argv[1:])
     _hydra_main()
     return 0

@@ -149,7 +149,8 @@ def record_resume(run_dir: Path, cfg: DictConfig, changes: dict, frames: int | N
 def resumed_config(run_dir: Path, overrides: list[str]) -> DictConfig:
     """The saved config of ``run_dir`` with the command line's value overrides on top."""
     saved = saved_config(run_dir)
-    extra = [o for o in overrides if not o.startswith("resume=")]
+    # ``++key=value``: how the CLI passes a resume's value overrides through Hydra (app.py)
+    extra = [o.removeprefix("++") for o in overrides if not o.startswith("resume=")]
     for item in extra:
         key = item.split("=", 1)[0]
         if key.startswith(("+", "~")) or key in ("algo", "env", "logger", "experiment"):
