@@ -53,19 +53,13 @@ class EvalSpec:
     video_seed: int = 0
 
 
-class EvalProcess:
-    """``common.Evaluator``'s interface (``start``, ``best_return``, ``last_frames``, ``env``
-    for the env switches, ``close``), answered by a child process."""
+class Overlapped:
+    """What an evaluation beside training shares, wherever it runs: ``common.Evaluator``'s
+    interface (``start``, ``best_return``, ``last_frames``, ``env`` for the env switches,
+    ``close``); ``best_return`` is the last answer's, or a resume's, which is passed on."""
 
-    def __init__(self, spec: EvalSpec, sink):
-        self.sink = sink  # the videos the child records are published from here
-        ctx = mp.get_context("spawn")  # a fresh interpreter: no threads or locks inherited
-        self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=serve, args=(child, spec, os.getpid()), daemon=True)
-        with _ctrl_c_ignored():  # inherited: a Ctrl-C while the child imports is the run's
-            self.proc.start()
-        child.close()
-        self.waiting: deque[Pending | None] = deque()  # one per message sent, in order
+    def __init__(self, sink):
+        self.sink = sink  # the videos recorded away from the loop are published from here
         self._best = -float("inf")
         self.last_frames: int | None = None
         self.env = EnvProxy(self)
@@ -77,6 +71,35 @@ class EvalProcess:
     @best_return.setter
     def best_return(self, value: float) -> None:  # a resume's, before any evaluation
         self._best = value
+        self.pass_best(value)
+
+    def pass_best(self, value: float) -> None:
+        raise NotImplementedError
+
+    def call(self, method: str, *args) -> None:
+        """``method(*args)`` on the evaluation env, in order with the evaluations."""
+        raise NotImplementedError
+
+
+def build_evaluator(spec: EvalSpec, videos: VideoRecorder) -> Evaluator:
+    env = make_env(spec.env_cfg, seed=spec.seed, device="cpu", render_size=spec.render_size)
+    return Evaluator(env, spec.episodes, spec.seed, spec.info_keys, spec.ckpt_dir, videos)
+
+
+class EvalProcess(Overlapped):
+    """The evaluation answered by a child process."""
+
+    def __init__(self, spec: EvalSpec, sink):
+        super().__init__(sink)
+        ctx = mp.get_context("spawn")  # a fresh interpreter: no threads or locks inherited
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=serve, args=(child, spec, os.getpid()), daemon=True)
+        with _ctrl_c_ignored():  # inherited: a Ctrl-C while the child imports is the run's
+            self.proc.start()
+        child.close()
+        self.waiting: deque[Pending | None] = deque()  # one per message sent, in order
+
+    def pass_best(self, value: float) -> None:
         self._send(("best", value), None)
 
     def start(self, algo, counters: Counters) -> Pending:
@@ -216,8 +239,8 @@ def serve(conn, spec: EvalSpec, parent_pid: int) -> None:
     torch.set_num_threads(1)
     env, videos = None, VideoRecorder(spec)
     try:
-        env = make_env(spec.env_cfg, seed=spec.seed, device="cpu", render_size=spec.render_size)
-        evaluator = Evaluator(env, spec.episodes, spec.seed, spec.info_keys, spec.ckpt_dir, videos)
+        evaluator = build_evaluator(spec, videos)
+        env = evaluator.env
         while data := conn.recv_bytes():
             message = torch.load(io.BytesIO(data), weights_only=False)
             try:

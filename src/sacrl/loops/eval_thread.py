@@ -23,36 +23,22 @@ from typing import Any
 
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from sacrl.envs import call_unwrapped, make_env
+from sacrl.envs import call_unwrapped
 from sacrl.loops.common import Counters, Evaluator
-from sacrl.loops.eval_process import EnvProxy, EvalSpec, VideoRecorder
+from sacrl.loops.eval_process import EvalSpec, Overlapped, VideoRecorder, build_evaluator
 
 
-class EvalThread:
-    """``common.Evaluator``'s interface (``start``, ``best_return``, ``last_frames``, ``env``
-    for the env switches, ``close``), answered by one worker thread."""
+class EvalThread(Overlapped):
+    """The evaluation answered by one worker thread."""
 
     def __init__(self, spec: EvalSpec, sink):
-        self.sink = sink  # the videos the thread records are published from the loop's thread
+        super().__init__(sink)
         self.videos = VideoRecorder(spec)
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sacrl-eval")
         # The env is built in the thread while the loop builds the rest.
-        self._evaluator = self.pool.submit(self._build, spec)
-        self._best = -float("inf")
-        self.last_frames: int | None = None
-        self.env = EnvProxy(self)
+        self._evaluator = self.pool.submit(build_evaluator, spec, self.videos)
 
-    def _build(self, spec: EvalSpec) -> Evaluator:
-        env = make_env(spec.env_cfg, seed=spec.seed, device="cpu", render_size=spec.render_size)
-        return Evaluator(env, spec.episodes, spec.seed, spec.info_keys, spec.ckpt_dir, self.videos)
-
-    @property
-    def best_return(self) -> float:
-        return self._best
-
-    @best_return.setter
-    def best_return(self, value: float) -> None:  # a resume's, before any evaluation
-        self._best = value
+    def pass_best(self, value: float) -> None:
         self._submit(_set_best, value)
 
     def start(self, algo, counters: Counters) -> Pending:
