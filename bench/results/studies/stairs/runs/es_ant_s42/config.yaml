@@ -35,7 +35,7 @@ seed: 42
 device: cpu
 threads: 1
 seeds_per_process: 1
-total_frames: 25600000
+total_frames: 25108021
 log_every: 1000
 eval_every: 2500
 eval_episodes: 10

@@ -21,7 +21,7 @@ algo:
   obs_norm: false
   eval_every_generations: 10
   backend: local
-  workers: 1
+  workers: 2
   lockstep_members: 64
   ray_address: null
 env:
@@ -61,7 +61,7 @@ seed: 42
 device: cpu
 threads: 1
 seeds_per_process: 1
-total_frames: 25600000
+total_frames: 23254593
 log_every: 1000
 eval_every: 2500
 eval_episodes: 10
