@@ -225,3 +225,19 @@ def test_an_evaluation_thread_that_cannot_build_its_env_raises_at_the_result(tmp
             evaluator.start(_Stub(), Counters(frames=150)).result()
     finally:
         evaluator.close()
+
+
+def test_the_evaluation_thread_runs_torch_on_one_thread_and_leaves_the_loops_count(tmp_path):
+    """One OpenMP thread in the evaluation's thread (a second team of workers slowed the
+    loop's update 2.7x after the first evaluation); the loop's own count is untouched."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    evaluator = EvalThread(spec_for(tmp_path), sink=None)
+    try:
+        stats = evaluator.start(_Stub(), Counters(frames=150)).result()
+        assert stats["eval/length_mean"] == 50  # one Reacher episode
+        assert evaluator.pool.submit(torch.get_num_threads).result() == 1
+        assert torch.get_num_threads() == 2
+    finally:
+        evaluator.close()
+        torch.set_num_threads(before)

@@ -435,3 +435,11 @@ def test_more_columns_at_equal_wall_time_and_a_column_no_run_logs(tmp_path, caps
     ]  # fmt: skip
     assert main([*folders, "--out", str(tmp_path / "o2"), "--equal", "train/nothing"]) == 2
     assert "no run counted here logs a column 'train/nothing'" in capsys.readouterr().err
+
+
+def test_groups_that_end_20x_apart_share_a_log_scale_frames_axis():
+    sac, es = np.linspace(2500, 300_000, 120), np.linspace(2.4e6, 25e6, 10)
+    assert plots.log_x([sac, es])  # SAC's budget beside ES's: 83x
+    assert not plots.log_x([sac, np.linspace(2500, 600_000, 240)])  # 2x: linear
+    assert not plots.log_x([np.linspace(0, 300_000, 5), es])  # a point at 0: linear
+    assert not plots.log_x([es])

@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from sacrl.envs import call_unwrapped
@@ -36,7 +37,7 @@ class EvalThread(Overlapped):
         self.videos = VideoRecorder(spec)
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sacrl-eval")
         # The env is built in the thread while the loop builds the rest.
-        self._evaluator = self.pool.submit(build_evaluator, spec, self.videos)
+        self._evaluator = self.pool.submit(_build_in_thread, spec, self.videos)
 
     def pass_best(self, value: float) -> None:
         self._submit(_set_best, value)
@@ -80,6 +81,17 @@ class Pending:
                 self.thread.sink.publish_video(Path(video), self.frames)
             self.stats = stats
         return self.stats
+
+
+def _build_in_thread(spec: EvalSpec, videos: VideoRecorder) -> Evaluator:
+    """The thread's evaluator, its torch ops on one OpenMP thread. ``torch.set_num_threads``
+    called here sets this thread's own count (OpenMP keeps one per thread), and the loop's
+    stays as it was. Left at the loop's count, the thread's first op started a second team
+    of OpenMP workers, and from then on the loop's own update ran 2.7x slower (Reacher SAC,
+    2 threads, Intel Xeon: 137-146 updates/s before one evaluation in the thread, 52-55
+    after; with this, 131-162 before and after)."""
+    torch.set_num_threads(1)
+    return build_evaluator(spec, videos)
 
 
 def _evaluate(evaluator: Evaluator, videos: VideoRecorder, policy, counters, state) -> Any:

@@ -82,13 +82,29 @@ def plot(
         at = (switches or {}).get(group.label, {}).get(x)
         if at is not None:
             ax.axvline(at, color=line.get_color(), linestyle="--", linewidth=1)
-    ax.set_xlabel(X_LABELS[x])
+    log = log_x([grid for _, (grid, *_) in bands])
+    if log:
+        ax.set_xscale("log")
+    ax.set_xlabel(X_LABELS[x] + (" (log scale)" if log else ""))
     ax.set_ylabel(ylabel or key)
     ax.grid(alpha=0.3)
     fig.legend(loc="outside lower center", fontsize=7, frameon=False)
     fig.savefig(path, bbox_inches="tight")  # "tight": nothing drawn is cut at the edge
     plt.close(fig)
     return True
+
+
+LOG_X_SPAN = 20  # groups whose x-axes end this many times apart share a log-scale axis
+
+
+def log_x(grids: list[np.ndarray]) -> bool:
+    """Whether the curves need a log-scale x-axis: where one group ends 20x or more beyond
+    another (SAC's 300k frames beside ES's 25M), a linear axis squeezes the shorter one
+    against the left edge. Only where every point is above 0."""
+    ends = [float(g.max()) for g in grids if g.size]
+    if len(ends) < 2 or min(float(g.min()) for g in grids if g.size) <= 0:
+        return False
+    return max(ends) >= LOG_X_SPAN * min(ends)
 
 
 def legend_label(group: Group) -> str:
