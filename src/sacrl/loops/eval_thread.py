@@ -55,6 +55,15 @@ class EvalThread(Overlapped):
     def _submit(self, task, *args) -> Future:
         return self.pool.submit(lambda: task(self._evaluator.result(), *args))
 
+    def take(self, answer: tuple, frames: int) -> dict[str, float]:
+        """An evaluation's answer taken in the loop's thread: its statistics; the best return
+        and the video (published from here) as the process's ``receive`` takes them."""
+        stats, best, video = answer
+        self._best = best
+        if video is not None:
+            self.sink.publish_video(Path(video), frames)
+        return stats
+
     def close(self) -> None:
         self.pool.shutdown(wait=True, cancel_futures=True)
         if self._evaluator.done() and self._evaluator.exception() is None:
@@ -74,12 +83,8 @@ class Pending:
         return self.stats is not None or self.future.done()
 
     def result(self) -> dict[str, float]:
-        if self.stats is None:
-            stats, best, video = self.future.result()  # re-raises the thread's exception
-            self.thread._best = best
-            if video is not None:
-                self.thread.sink.publish_video(Path(video), self.frames)
-            self.stats = stats
+        if self.stats is None:  # future.result() re-raises the thread's exception
+            self.stats = self.thread.take(self.future.result(), self.frames)
         return self.stats
 
 
