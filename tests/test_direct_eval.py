@@ -164,3 +164,30 @@ def test_side_by_side_declines_where_rows_would_not_match_alone(monkeypatch):
     assert evaluate(env, policy, episodes=4, seed=5) == one_after_another(
         monkeypatch, env, policy, None
     )
+
+
+@pytest.mark.parametrize("algo", NATIVE)
+def test_two_threads_evaluate_side_by_side_to_the_one_thread_numbers(monkeypatch, algo):
+    """The evaluation's forwards run on one torch thread whatever the run's count: at two
+    threads, where MKL rounds a batch of rows and one row differently on some hosts (TD3's
+    actor on an Intel Xeon), the episodes still run side by side, every statistic is the
+    one-thread evaluation's, and the caller's thread count is as it was after. With each
+    algo's default networks (the tests' 32-32 ones round alike at any count)."""
+    sizes = {"sac": "[256,256]", "sac_v": "[256,256]", "td3": "[400,300]"}[algo]  # defaults
+    cfg, env, policy = policy_of(algo, "ant", f"algo.hidden_sizes={sizes}")
+    at_one = side_by_side(monkeypatch, env, policy, None)
+    lockstep, taken = evaluation.lockstep_episodes, []
+
+    def spy(*a):
+        taken.append(lockstep(*a))
+        return taken[-1]
+
+    monkeypatch.setattr(evaluation, "lockstep_episodes", spy)
+    torch.set_num_threads(2)
+    try:
+        at_two = evaluate(env, policy, episodes=4, seed=5)
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(1)
+    assert taken[0] is not None  # side by side at two threads too
+    assert at_two == at_one

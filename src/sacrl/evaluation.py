@@ -8,7 +8,8 @@ at a trained policy is ``sacrl.evaluate``.
 from __future__ import annotations
 
 import weakref
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 
 import gymnasium as gym
 import numpy as np
@@ -104,14 +105,15 @@ def evaluate(
     directly (``direct_episode``: the same numbers as TorchRL's rollout, at a fraction of
     its cost), its episodes side by side where the env has a ``step_many`` and the policy
     a ``deterministic_rows`` that gives its one-row numbers (``lockstep_episodes``); any
-    other pair goes through ``env.rollout``.
+    other pair goes through ``env.rollout``. The policy runs on one torch thread
+    (``one_torch_thread``), so the numbers do not depend on the run's ``threads``.
     """
     keys = dict(info_keys or {})
     env.set_seed(seed)
     direct = steps_directly(env, policy)
     returns, lengths = [], []
     info = EpisodeInfo(keys)
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
+    with set_exploration_type(ExplorationType.DETERMINISTIC), one_torch_thread():
         results = lockstep_episodes(env, policy, episodes, list(keys)) if direct else None
         if results is None:
             env.set_seed(seed)  # lockstep declined: its resets are undone
@@ -130,6 +132,25 @@ def evaluate(
         "eval/length_mean": torch.tensor(lengths, dtype=torch.float64).mean().item(),
         **info.flush("eval", maxima=True),
     }
+
+
+@contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """Torch ops on one thread inside, the caller's count restored after.
+
+    The evaluation's forwards are of at most ``episodes`` rows, too small to gain from a
+    second thread, and at two threads MKL computes a one-row matmul and a batch of them in
+    ways that round differently (TD3's 400-300 actor on an Intel Xeon: ``deterministic_rows``
+    of 10 rows against each row alone differ by 1e-8), so the side-by-side episodes would
+    decline and the evaluation ran one episode after another at 0.46 ms a step instead of
+    0.29 (Ant). On one thread both agree, in the run's process, in an evaluation thread and
+    in an evaluation process alike (``eval_overlap``: those evaluate on one thread too)."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def rollout_episode(env, policy, keys: list[str]) -> tuple[float, int, TensorDictBase]:
