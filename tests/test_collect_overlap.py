@@ -81,6 +81,36 @@ def test_each_batch_acts_with_the_policy_of_one_batch_of_updates_earlier(tmp_pat
     assert learning == 300  # every policy step of the learning phase (frames 100-400)
 
 
+def test_the_lagged_policy_acts_on_one_torch_thread_in_either_thread(tmp_path):
+    """A run at two torch threads: every forward of the lagged policy, in the collecting
+    thread and in the loop's (the warm-up, a batch not collected ahead), runs on one torch
+    thread (at the loop's count the collecting thread started a second team of OpenMP
+    workers, and the run went at half the update's rate), and the loop keeps its two."""
+    cfg = make_cfg(*LAG, "total_frames=400", "threads=2", "ckpt_every=200")
+    counts, loop_counts = {}, []
+    try:
+        with opened_run(cfg, tmp_path) as loop:
+            lane = loop.lanes[0]
+            member = lane.acting.module.net
+            forward, learn = member.forward, loop.learn
+
+            def recorded_forward(obs):
+                name = threading.current_thread().name.split("_")[0]
+                counts.setdefault(name, set()).add(torch.get_num_threads())
+                return forward(obs)
+
+            def recorded_learn():
+                loop_counts.append(torch.get_num_threads())
+                learn()
+
+            member.forward, loop.learn = recorded_forward, recorded_learn
+            assert loop.run() == "done"
+    finally:
+        torch.set_num_threads(1)
+    assert counts == {"sacrl-collect": {1}, "MainThread": {1}}  # a checkpoint: the loop's
+    assert set(loop_counts) == {2}
+
+
 def test_a_stop_with_a_batch_collected_ahead_resumes_exactly(tmp_path):
     whole, split = tmp_path / "whole", tmp_path / "split"
     common = [*LAG, "total_frames=400"]

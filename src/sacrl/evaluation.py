@@ -8,8 +8,7 @@ at a trained policy is ``sacrl.evaluate``.
 from __future__ import annotations
 
 import weakref
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 
 import gymnasium as gym
 import numpy as np
@@ -21,6 +20,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from sacrl.envs.batched import batched_step
 from sacrl.envs.snapshot import restore_gym, snapshot_gym
+from sacrl.threads import one_torch_thread
 
 MAX_EPISODE_STEPS = 100_000  # a safety net; episodes end through the env's own time limit
 _COPIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # gym env -> its copies
@@ -105,8 +105,13 @@ def evaluate(
     directly (``direct_episode``: the same numbers as TorchRL's rollout, at a fraction of
     its cost), its episodes side by side where the env has a ``step_many`` and the policy
     a ``deterministic_rows`` that gives its one-row numbers (``lockstep_episodes``); any
-    other pair goes through ``env.rollout``. The policy runs on one torch thread
-    (``one_torch_thread``), so the numbers do not depend on the run's ``threads``.
+    other pair goes through ``env.rollout``.
+
+    The policy runs on one torch thread (``one_torch_thread``), so the numbers do not
+    depend on the run's ``threads`` nor on ``eval_overlap`` (its thread and its process
+    evaluate on one thread too). At two threads MKL rounded a batch of rows and each row
+    alone differently (TD3's 400-300 actor on an Intel Xeon: 1e-8 apart), so the episodes
+    declined to run side by side and took 0.46 ms a step on Ant instead of 0.29.
     """
     keys = dict(info_keys or {})
     env.set_seed(seed)
@@ -132,25 +137,6 @@ def evaluate(
         "eval/length_mean": torch.tensor(lengths, dtype=torch.float64).mean().item(),
         **info.flush("eval", maxima=True),
     }
-
-
-@contextmanager
-def one_torch_thread() -> Iterator[None]:
-    """Torch ops on one thread inside, the caller's count restored after.
-
-    The evaluation's forwards are of at most ``episodes`` rows, too small to gain from a
-    second thread, and at two threads MKL computes a one-row matmul and a batch of them in
-    ways that round differently (TD3's 400-300 actor on an Intel Xeon: ``deterministic_rows``
-    of 10 rows against each row alone differ by 1e-8), so the side-by-side episodes would
-    decline and the evaluation ran one episode after another at 0.46 ms a step instead of
-    0.29 (Ant). On one thread both agree, in the run's process, in an evaluation thread and
-    in an evaluation process alike (``eval_overlap``: those evaluate on one thread too)."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
 
 
 def rollout_episode(env, policy, keys: list[str]) -> tuple[float, int, TensorDictBase]:

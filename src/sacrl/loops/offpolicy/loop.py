@@ -30,6 +30,7 @@ from sacrl.evaluation import EpisodeInfo
 from sacrl.loops.common import Counters, check_finite, crossed
 from sacrl.loops.offpolicy.collect import carrier_of, load_carrier
 from sacrl.loops.offpolicy.seeds import NO_STREAM
+from sacrl.threads import one_torch_thread
 
 # What the algorithms read from a transition; the rest of the collector's output stays out
 # of the replay buffer (smaller storage, cheaper sampling).
@@ -265,6 +266,16 @@ def _collect(source):
     """The collector's next batch, in the collecting thread: its exploration mode is that
     thread's own, so an evaluation in the loop's thread stays deterministic meanwhile."""
     with set_exploration_type(ExplorationType.RANDOM, thread_local=True):
+        return _lagged_batch(source)
+
+
+def _lagged_batch(source):
+    """The lagged collector's next batch, its forwards on one torch thread wherever it is
+    collected (the collecting thread or the loop's), so both give the same numbers. At the
+    loop's count, the collecting thread's first op started a second team of OpenMP workers
+    beside the update's, and the run went at half the update's rate (Reacher SAC, 2
+    threads, Intel Xeon: 48-54 frames/s against 100-114 on one thread)."""
+    with one_torch_thread():
         return next(source)
 
 
@@ -305,7 +316,7 @@ class LaggedFeed(Feed):
 
     def next(self):
         batch, self.ahead = self.ahead, None
-        return batch if batch is not None else next(self.source)
+        return batch if batch is not None else _lagged_batch(self.source)
 
     def stored(self, lane: Lane, before: int, going_on) -> None:
         lane.sync_acting()
