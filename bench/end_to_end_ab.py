@@ -27,6 +27,11 @@ taken a minute apart on the same process:
   ``eval_overlap=thread`` (the evaluation in a thread beside training), chunks as
   ``sacrl_eval``'s; a chunk's time runs until its evaluation's row is in.
 
+Each loop chunk also times the loop's own updates (the agent's ``update`` calls), and the
+tables give the update's share of the chunk's seconds: the same end-to-end / update ratio,
+taken within one chunk, where the interleaved ratios compare chunks a minute apart on a
+host whose speed moves by up to 20% between them.
+
 Both tools pass their 1,000 random frames and 500 learning frames before the first round.
 Every run is one process at ``--threads`` torch threads, batch 256, each algo's default
 networks, one update per frame, ``log_every`` and the evaluation at the defaults of
@@ -94,7 +99,19 @@ class Run:
         self.dir = Path(stack.enter_context(tempfile.TemporaryDirectory()))
         self.loop = stack.enter_context(opened_run(cfg, self.dir))
         self.lane = self.loop.lanes[0]
+        self.update_s = 0.0  # seconds inside the loop's updates (``share``)
+        group_update = self.loop.group.update
+
+        def timed_update(*a, **kw):
+            t0 = time.perf_counter()
+            out = group_update(*a, **kw)
+            self.update_s += time.perf_counter() - t0
+            return out
+
+        self.loop.group.update = timed_update
+        self.shares: list[float] = []  # each frames chunk's update seconds / its seconds
         self.frames(WARMUP + LEARNING, evaluate=False)
+        self.shares.clear()
 
     def frames(self, n: int, evaluate: bool) -> float:
         """The loop for ``n`` more frames; frames/s up to the stop."""
@@ -106,12 +123,16 @@ class Run:
             if self.loop.counters.frames < end:
                 return False
             self.lane.write_rows(block=True)  # an overlapped evaluation's row is in
-            granted.setdefault("t", time.perf_counter())
+            # the last query is the loop's own, after the last batch's updates and hooks; a
+            # lagged feed asks first, before them (whether to collect ahead), and timing
+            # from that first query left one batch's updates out of the lag's chunks
+            granted["t"] = time.perf_counter()
             return True
 
         self.loop.stop_requested = stop
-        t0 = time.perf_counter()
+        self.update_s, t0 = 0.0, time.perf_counter()
         self.loop.run()
+        self.shares.append(self.update_s / (granted["t"] - t0))
         return (self.loop.counters.frames - start) / (granted["t"] - t0)
 
     def updates(self, n: int) -> float:
@@ -194,10 +215,16 @@ def cell(env: str, algo: str, args) -> dict:
             threaded = Run(env, algo, args, stack, ["eval_overlap=thread"])
             chunk[EVAL_THREAD] = lambda: threaded.frames(EVAL_EVERY, evaluate=True)
             kinds = (*kinds, EVAL_THREAD)
+        runs = {"sacrl": run, "sacrl_eval": run}  # the runs whose chunks time their updates
+        runs.update({LAG: lagged} if args.lag else {})
+        runs.update({EVAL_THREAD: threaded} if args.eval_thread else {})
         rates: dict[str, list[float]] = {k: [] for k in kinds}
+        shares: dict[str, list[float]] = {k: [] for k in runs}
         for r in range(args.rounds):
             for kind in kinds[r % len(kinds) :] + kinds[: r % len(kinds)]:
                 rates[kind].append(chunk[kind]())
+                if kind in runs:
+                    shares[kind].append(runs[kind].shares[-1])
                 print(f"{env} {algo} round {r} {kind}: {rates[kind][-1]:.1f}/s", flush=True)
         lengths = run.eval_lengths()
         rates["sb3_update"] = sb3.update_rates
@@ -212,6 +239,8 @@ def cell(env: str, algo: str, args) -> dict:
         "median": {k: statistics.median(v) for k, v in rates.items()},
         "ratio": {k: statistics.median(v) for k, v in ratios.items()},
         "eval_length_mean": lengths,
+        "update_share": shares,
+        "update_share_median": {k: statistics.median(v) for k, v in shares.items()},
     }  # fmt: skip
 
 
@@ -262,6 +291,17 @@ def table(rows: list[dict], meta: dict) -> list[str]:
             for n in RATIOS
         )
         lines.append(f"| {r['env']} | {r['algo']} | {med} | {rat} |")
+    lines += ["", "The update's share of each loop chunk (seconds inside the loop's own updates "
+              "over the chunk's seconds, both in the same chunk, so a host that speeds up or slows "
+              "down between chunks moves it little): the end-to-end / update ratio as the "
+              "loop's own updates ran, medians of the chunks (every chunk's in brackets):", "",
+              "| env | algo | " + " | ".join(f"{k} share" for k in rows[0]["update_share"])
+              + " |", "|---|---|" + "---|" * len(rows[0]["update_share"])]  # fmt: skip
+    for r in rows:
+        cells = [f"{r['update_share_median'][k]:.2f} ("
+                 + ", ".join(f"{x:.2f}" for x in v) + ")"
+                 for k, v in r["update_share"].items()]  # fmt: skip
+        lines.append(f"| {r['env']} | {r['algo']} | " + " | ".join(cells) + " |")
     lines += ["", "SB3's own update (its `train` call, one gradient step, timed inside the sb3 "
               "chunks) against sacrl's, and `update / sb3`: the most sacrl / SB3 could be if "
               "sacrl's loop cost nothing beside its update (medians of the rounds' ratios):",
