@@ -273,8 +273,8 @@ def _lagged_batch(source):
     """The lagged collector's next batch, its forwards on one torch thread wherever it is
     collected (the collecting thread or the loop's), so both give the same numbers. At the
     loop's count, the collecting thread's first op started a second team of OpenMP workers
-    beside the update's, and the run went at half the update's rate (Reacher SAC, 2
-    threads, Intel Xeon: 48-54 frames/s against 100-114 on one thread)."""
+    beside the update's, and the run went at about half the rate it goes on one thread
+    (Reacher SAC, 2 threads, Intel Xeon)."""
     with one_torch_thread():
         return next(source)
 
