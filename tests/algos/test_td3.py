@@ -217,16 +217,20 @@ def test_bf16_update_stays_close_to_fp32_and_keeps_fp32_state(env):
     assert bf16.critic_optimizer.state[bf16.q.flat.data]["exp_avg"].dtype == torch.float32
 
 
-@pytest.mark.parametrize("seeds, n", [(1, 17), (1, 100), (2, 256)])
-def test_gradients_by_hand_are_autograds_bit_for_bit(env, seeds, n):
+@pytest.mark.parametrize(
+    "seeds, n, hidden",
+    [(1, 17, (32, 32)), (1, 100, (32, 32)), (2, 256, (32, 32)), (1, 256, (400, 300))],
+)
+def test_gradients_by_hand_are_autograds_bit_for_bit(env, seeds, n, hidden):
     """fp32 TD3 computes its critics' and actor's gradients without autograd
     (``backward_by_hand``; one member's layers through ``F.linear``, several batched): over
     5 updates, 3 with an actor step, every network, Adam moment and loss is the one autograd
-    gives, exactly (batch sizes that are and are not powers of two, 1 and 2 seeds)."""
+    gives, exactly (batch sizes that are and are not powers of two, 1 and 2 seeds, and the
+    default networks and batch, where MKL picks the kernels a run gets)."""
     runs = {}
     for by_hand in (True, False):
         torch.manual_seed(0)
-        algo = build_algo("td3", env, hidden_sizes=(32, 32), gamma=GAMMA, seeds=seeds)
+        algo = build_algo("td3", env, hidden_sizes=hidden, gamma=GAMMA, seeds=seeds)
         algo.by_hand = by_hand
         batches = [fixed_batch(env, n) for _ in range(seeds)]
         batches[-1]["next", "reward"] += 1.0  # the seeds' batches differ
@@ -245,9 +249,9 @@ def test_gradients_by_hand_are_autograds_bit_for_bit(env, seeds, n):
         assert torch.equal(mine[0][name], theirs[0][name]), name
     for a, b in zip(mine[1:], theirs[1:], strict=True):
         assert torch.equal(a, b)
-    assert not torch.equal(runs[True][0]["q"], build_q_at_start(env, seeds))  # it trained
+    assert not torch.equal(runs[True][0]["q"], build_q_at_start(env, seeds, hidden))  # trained
 
 
-def build_q_at_start(env, seeds):
+def build_q_at_start(env, seeds, hidden):
     torch.manual_seed(0)
-    return build_algo("td3", env, hidden_sizes=(32, 32), gamma=GAMMA, seeds=seeds).q.flat.data
+    return build_algo("td3", env, hidden_sizes=hidden, gamma=GAMMA, seeds=seeds).q.flat.data

@@ -194,7 +194,7 @@ class StackedMLP:
                     if lone:  # autograd's layout for a transposed mat2 (mm_mat2_backward)
                         torch.mm(grad.mT, h, out=g_w)
                     else:  # baddbmm's: the product in [in, out], then transposed
-                        g_w.copy_(torch.bmm(h.mT, grad).mT)
+                        _batched_weight_grad(h, grad, g_w)
                     torch.sum(grad, -2, keepdim=not lone, out=g_b)
                 if i == 0 and not inputs:
                     return None
@@ -211,6 +211,35 @@ class StackedMLP:
     def layers_grad(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
         """Each layer's (weight, bias) gradient: views of the flat gradient buffer."""
         return [(w.grad, b.grad) for w, b in self.layers]
+
+
+# Whether ``_batched_weight_grad`` may take its product straight into the gradient's layout
+# on this host, by the key it computes; learned on the first call of each key.
+_DIRECT_WEIGHT_GRAD: dict[tuple, bool] = {}
+
+
+def _batched_weight_grad(h: torch.Tensor, grad: torch.Tensor, g_w: torch.Tensor) -> None:
+    """Write autograd's weight gradient of a batched layer, ``bmm(h^T, grad)`` [n, in, out]
+    transposed, into ``g_w`` [n, out, in]. The same product taken the other way round,
+    ``bmm(grad^T, h)``, lands in ``g_w``'s layout without the transposed copy (about 0.2 ms
+    of a TD3 critic step at 400-300 on 2 cores); it is used where it gives autograd's bits.
+    That is checked on the first call of each shape, stride, alignment and thread count, on
+    that call's own tensors: what MKL chooses (kernel, blocking, so the order of summation)
+    depends on those and not on the values, so a product that matches on one batch matches
+    on the next. Where it does not match (no host seen so far), the copy stays."""
+    key = (h.shape, h.stride(), grad.shape, grad.stride(), h.dtype, h.device,
+           g_w.data_ptr() % 64, torch.get_num_threads())  # fmt: skip
+    direct = _DIRECT_WEIGHT_GRAD.get(key)
+    if direct is None:
+        reference = torch.bmm(h.mT, grad).mT
+        torch.bmm(grad.mT, h, out=g_w)
+        direct = _DIRECT_WEIGHT_GRAD[key] = torch.equal(g_w, reference)
+        if not direct:
+            g_w.copy_(reference)
+    elif direct:
+        torch.bmm(grad.mT, h, out=g_w)
+    else:
+        g_w.copy_(torch.bmm(h.mT, grad).mT)
 
 
 def _lone(layers):
