@@ -221,8 +221,9 @@ _DIRECT_WEIGHT_GRAD: dict[tuple, bool] = {}
 def _batched_weight_grad(h: torch.Tensor, grad: torch.Tensor, g_w: torch.Tensor) -> None:
     """Write autograd's weight gradient of a batched layer, ``bmm(h^T, grad)`` [n, in, out]
     transposed, into ``g_w`` [n, out, in]. The same product taken the other way round,
-    ``bmm(grad^T, h)``, lands in ``g_w``'s layout without the transposed copy (about 0.2 ms
-    of a TD3 critic step at 400-300 on 2 cores); it is used where it gives autograd's bits.
+    ``bmm(grad^T, h)``, lands in ``g_w``'s layout without the transposed copy (120-145 us of
+    copying less a TD3 update at 400-300 on 2 Intel Xeon cores, 0.6-2.0% of its op time:
+    ``bench/results/weight_grad_ab_xeon.md``); it is used where it gives autograd's bits.
     That is checked on the first call of each shape, stride, alignment and thread count, on
     that call's own tensors: what MKL chooses (kernel, blocking, so the order of summation)
     depends on those and not on the values, so a product that matches on one batch matches
