@@ -56,6 +56,7 @@ BAD = [
     (["env.max_episode_steps=0"], "env.max_episode_steps=0 is invalid: it must be >= 1"),
     (["env.max_episode_steps=-1"], "env.max_episode_steps=-1 is invalid: it must be >= 1"),
     (["progress=maybe"], "progress='maybe' is invalid: it must be 'auto' or true or false"),
+    (["eval_split=maybe"], "eval_split='maybe' is invalid: it must be 'auto' or true or false"),
     (["device=cpu:7"], "device='cpu:7' is invalid: use cpu, cuda, cuda:N or mps"),
     (["device=tpu"], "device='tpu' is invalid: use cpu, cuda, cuda:N or mps"),
     (["+unknownkey=1"], "unknownkey=1 is invalid: unknownkey is not a key of sacrl's config"),

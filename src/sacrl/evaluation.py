@@ -92,9 +92,8 @@ class EpisodeInfo:
 
 
 @torch.no_grad()
-def evaluate(
-    env, policy, episodes: int, seed: int, info_keys: Mapping[str, str] | None = None
-) -> dict[str, float]:
+def evaluate(env, policy, episodes: int, seed: int, info_keys: Mapping[str, str] | None = None,
+             helper=None) -> dict[str, float]:  # fmt: skip
     """Mean, std, min, max return and mean length over ``episodes`` episodes, plus, for each
     of ``info_keys``, the mean per-episode value (``eval/<key>``; for a max-reduced key also
     the best episode's, ``eval/<key>_max``).
@@ -112,6 +111,10 @@ def evaluate(
     evaluate on one thread too). At two threads MKL rounded a batch of rows and each row
     alone differently (TD3's 400-300 actor on an Intel Xeon: 1e-8 apart), so the episodes
     declined to run side by side and took 0.46 ms a step on Ant instead of 0.29.
+
+    ``helper``: a second process that steps part of the side-by-side episodes meanwhile
+    (``sacrl.loops.eval_split.EpisodeHelper``; the same numbers, as each row is computed
+    alone); None, or a helper that is not ready, leaves every episode to this process.
     """
     keys = dict(info_keys or {})
     env.set_seed(seed)
@@ -119,7 +122,7 @@ def evaluate(
     returns, lengths = [], []
     info = EpisodeInfo(keys)
     with set_exploration_type(ExplorationType.DETERMINISTIC), one_torch_thread():
-        results = lockstep_episodes(env, policy, episodes, list(keys)) if direct else None
+        results = lockstep_episodes(env, policy, episodes, list(keys), helper) if direct else None
         if results is None:
             env.set_seed(seed)  # lockstep declined: its resets are undone
             episode = direct_episode if direct else rollout_episode
@@ -184,7 +187,7 @@ def direct_episode(env, policy, keys: list[str]) -> tuple[float, int, TensorDict
     return float(total), len(dones), _steps(torch.tensor(dones), values)
 
 
-def lockstep_episodes(env, policy, episodes: int, keys: list[str]):
+def lockstep_episodes(env, policy, episodes: int, keys: list[str], helper=None):
     """``direct_episode`` for every episode at once, or None where it cannot give the same
     numbers (the caller then runs them one after another).
 
@@ -192,31 +195,58 @@ def lockstep_episodes(env, policy, episodes: int, keys: list[str]):
     started in the state the sequential evaluation starts it in: the env reset once per
     episode, each reset's state (``snapshot_gym``: MuJoCo data, disabled legs, the stairs'
     counters) copied into that episode's env. Then per step one ``deterministic_rows``
-    forward over the live episodes and one ``step_many`` call. The evaluation's forward
-    computes every row alone (``policies.rows_of``), so a row's action does not depend on
-    how many rows share the call, where the host's batched kernel does not; that is
-    checked on the start observations at every row count the episodes can come down to,
-    and it declines if not."""
+    forward over the live episodes and one ``step_many`` call (``step_side_by_side``). The
+    evaluation's forward computes every row alone (``policies.rows_of``), so a row's action
+    does not depend on how many rows share the call, where the host's batched kernel does
+    not; that is checked on the start observations at every row count the episodes can come
+    down to, and it declines if not. Since no episode's numbers depend on the others', a
+    ready ``helper`` takes the last ``episodes // 2`` of them (their start states and the
+    actions checked here) and steps them in its process while this one steps the rest; where
+    it gives none back, this process steps them too."""
     gym_env, act = env.base_env._env, policy.module
     step_many = batched_step(type(gym_env.unwrapped))
     if episodes < 2 or step_many is None or not hasattr(act, "deterministic_rows"):
         return None
     copies = _copies(gym_env, episodes)
-    starts = []
+    starts, snapshots = [], []
     for copy in copies:
         starts.append(gym_env.reset()[0])
-        restore_gym(copy, snapshot_gym(gym_env))
+        snapshots.append(snapshot_gym(gym_env))
+        restore_gym(copy, snapshots[-1])
     obs = torch.as_tensor(np.stack(starts)).to(torch.float32)
     alone = torch.stack([act(row) for row in obs])
-    if not all(
-        torch.equal(act.deterministic_rows(obs[:n]), alone[:n]) for n in range(1, episodes + 1)
-    ):
+    if not rows_alone(act, obs, alone):
         return None
-    inner, limit = [c.unwrapped for c in copies], time_limit(gym_env)
-    totals = np.zeros(episodes, np.float32)
-    length = np.zeros(episodes, np.int64)
-    values = {k: [[] for _ in range(episodes)] for k in keys}
-    live = np.arange(episodes)
+    limit, mine = time_limit(gym_env), episodes - episodes // 2
+    theirs = None
+    if helper is not None and helper.ready():
+        theirs = helper.start(gym_env.spec, act, snapshots[mine:], obs[mine:], alone[mine:], keys)
+    results = step_side_by_side(copies[:mine], obs[:mine], act, keys, limit)
+    rest = theirs.result() if theirs is not None else None
+    if rest is None:
+        rest = step_side_by_side(copies[mine:], obs[mine:], act, keys, limit)
+    return [_episode_result(*episode) for episode in results + rest]
+
+
+def rows_alone(act, obs: torch.Tensor, alone: torch.Tensor) -> bool:
+    """Whether ``act.deterministic_rows`` of the first n rows of ``obs`` is ``alone`` (each
+    row's action computed by itself) for every n: the episodes can run side by side."""
+    rows = range(1, len(obs) + 1)
+    return all(torch.equal(act.deterministic_rows(obs[:n]), alone[:n]) for n in rows)
+
+
+def step_side_by_side(copies: list, obs: torch.Tensor, act, keys: list[str], limit: int):
+    """The episodes of ``copies`` (gymnasium envs in their start states, observations
+    ``obs``) to their ends, one ``deterministic_rows`` forward over the live episodes and
+    one ``step_many`` call a step: each episode's (float32 return, length, info values)."""
+    if not copies:
+        return []
+    n, step_many = len(copies), batched_step(type(copies[0].unwrapped))
+    inner, obs = [c.unwrapped for c in copies], obs.clone()
+    totals = np.zeros(n, np.float32)
+    length = np.zeros(n, np.int64)
+    values = {k: [[] for _ in range(n)] for k in keys}
+    live = np.arange(n)
     while live.size:
         actions = act.deterministic_rows(obs[live]).numpy()
         new_obs, reward, terminated, step_info = step_many([inner[i] for i in live], actions)
@@ -228,13 +258,13 @@ def lockstep_episodes(env, policy, episodes: int, keys: list[str]):
                 values[key][i].append(got[j])
         obs[live] = torch.as_tensor(new_obs).to(torch.float32)
         live = live[~(np.asarray(terminated) | (length[live] >= limit))]
-    return [_episode_result(totals[i], length[i], values, i) for i in range(episodes)]
+    return [(totals[i], int(length[i]), {k: v[i] for k, v in values.items()}) for i in range(n)]
 
 
-def _episode_result(total, length: int, values: dict, i: int):
+def _episode_result(total, length: int, values: dict):
     dones = torch.zeros(int(length), dtype=torch.bool)
     dones[-1] = True
-    return float(total), int(length), _steps(dones, {k: v[i] for k, v in values.items()})
+    return float(total), int(length), _steps(dones, values)
 
 
 def _steps(dones: torch.Tensor, values: dict) -> TensorDictBase:

@@ -17,11 +17,12 @@ from sacrl.errors import ConfigError
 
 RESUMES = "resumes.jsonl"
 # What a resume may change: the budget, the periods, loggers, progress, threads, where the
-# evaluation runs and how many processes ES's population is spread over (its generations
-# do not depend on it: tests/test_es_loop.py). Anything else would make the folder's
-# results a mix of two configs. A dotted name allows that key alone, a plain one its subtree.
+# evaluation runs (eval_overlap, eval_split) and how many processes ES's population is
+# spread over (its generations do not depend on it: tests/test_es_loop.py). Anything else
+# would make the folder's results a mix of two configs. A dotted name allows that key
+# alone, a plain one its subtree.
 RESUMABLE = ("total_frames", "log_every", "eval_every", "ckpt_every", "logger", "progress",
-             "threads", "eval_overlap", "algo.workers")  # fmt: skip
+             "threads", "eval_overlap", "eval_split", "algo.workers")  # fmt: skip
 NOT_SETTINGS = ("resume", "init_from")  # the command's own keys, not the run's
 
 
@@ -32,7 +33,7 @@ OFFPOLICY_KEYS = ("init_random_frames", "frames_per_batch", "utd_ratio", "batch_
 
 
 # Keys added since, with the value that runs as folders written before them ran.
-ADDED = {"eval_overlap": False, "offpolicy.collect_overlap": False}
+ADDED = {"eval_overlap": False, "offpolicy.collect_overlap": False, "eval_split": False}
 
 
 def current_layout(cfg: DictConfig) -> DictConfig:

@@ -70,10 +70,12 @@ class Evaluator:
     sees them too), a video through the sink, and ``best.pt`` at the best mean return.
 
     ``start`` is how the off-policy loop asks: it returns a handle whose ``result()`` are the
-    statistics; here they are ready at once (``EvalProcess`` answers from another process)."""
+    statistics; here they are ready at once (``EvalProcess`` answers from another process).
+    ``helper``: a process that steps part of the episodes meanwhile (``eval_split``)."""
 
-    def __init__(self, env, episodes: int, seed: int, info_keys: Mapping[str, str], ckpt_dir, sink):
-        self.env, self.episodes, self.seed = env, episodes, seed
+    def __init__(self, env, episodes: int, seed: int, info_keys: Mapping[str, str], ckpt_dir, sink,
+                 helper=None):  # fmt: skip
+        self.env, self.episodes, self.seed, self.helper = env, episodes, seed, helper
         self.info_keys = dict(info_keys)
         self.best_path = Path(ckpt_dir) / ckpt.BEST
         self.sink = sink
@@ -88,7 +90,7 @@ class Evaluator:
 
     def run(self, policy, counters: Counters, algo_state) -> dict[str, float]:
         """``algo_state()``: what ``best.pt`` holds when this evaluation is the best."""
-        stats = evaluate(self.env, policy, self.episodes, self.seed, self.info_keys)
+        stats = evaluate(self.env, policy, self.episodes, self.seed, self.info_keys, self.helper)
         self.last_frames = counters.frames
         self.sink.eval_video(self.env, policy, counters.frames)
         if stats["eval/return_mean"] > self.best_return:
@@ -97,7 +99,7 @@ class Evaluator:
         return stats
 
     def close(self) -> None:
-        self.env.close()
+        self.env.close()  # the helper is its loop's (one for every seed's evaluator)
 
 
 @dataclass

@@ -74,6 +74,7 @@ class Run(Strict):
     eval_episodes: PositiveInt
     eval_video: bool
     eval_overlap: bool | Literal["process", "thread"]  # true = "process"
+    eval_split: Literal["auto"] | bool  # a second process for the in-loop evaluation
     video_size: Size
     ckpt_every: Count
     progress: Literal["auto"] | bool

@@ -19,6 +19,7 @@ from sacrl.envs import make_env, make_train_env
 from sacrl.errors import FolderInUse
 from sacrl.loops.common import Evaluator
 from sacrl.loops.eval_process import EvalProcess, EvalSpec
+from sacrl.loops.eval_split import EpisodeHelper
 from sacrl.loops.eval_thread import EvalThread
 from sacrl.loops.offpolicy.collect import make_collector
 from sacrl.loops.offpolicy.loop import Lane, OffPolicyLoop, Schedule
@@ -70,9 +71,20 @@ def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
 OVERLAPPED = {True: EvalProcess, "process": EvalProcess, "thread": EvalThread}
 
 
-def build_lane(
-    cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory=None, stream=NO_STREAM
-) -> Lane:
+def eval_helper(cfg: DictConfig) -> EpisodeHelper | None:
+    """The in-loop evaluation's second process (``eval_split``; ``loops/eval_split.py``):
+    ``auto`` where the run has two torch threads or more (so two cores) and evaluates more
+    than one episode in the loop, ``true`` wherever it evaluates in the loop."""
+    split = cfg.get("eval_split", False)
+    if split is False or cfg.get("eval_overlap") or cfg.eval_episodes < 2 or not cfg.eval_every:
+        return None
+    if split == "auto" and torch.get_num_threads() < 2:
+        return None
+    return EpisodeHelper()
+
+
+def build_lane(cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory=None,
+               stream=NO_STREAM, helper: EpisodeHelper | None = None) -> Lane:  # fmt: skip
     """One seed's lane; ``algo_factory(env, device)`` builds its algorithm (by default from
     ``cfg.algo``; a seed group passes its seeds' views)."""
     device = torch.device(cfg.device)
@@ -92,9 +104,8 @@ def build_lane(
     if overlapped is not None:
         eval_env.close()  # the overlapped evaluation has its own
     else:
-        evaluator = Evaluator(
-            eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys, run_dir / "ckpt", sink
-        )
+        evaluator = Evaluator(eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys,
+                              run_dir / "ckpt", sink, helper)  # fmt: skip
     acting = None
     if cfg.offpolicy.get("collect_overlap"):  # its own weights and noise: see LaggedFeed
         noise = torch.Generator(device=device).manual_seed(cfg.seed + COLLECT_SEED_OFFSET)
@@ -114,11 +125,12 @@ def build_lane(
     )
 
 
-def start_lane(cfg, run_dir, sink, state, algo_factory=None, stream=NO_STREAM) -> Lane:
+def start_lane(cfg, run_dir, sink, state, algo_factory=None, stream=NO_STREAM,
+               helper=None) -> Lane:  # fmt: skip
     """The lane, resumed from ``state`` (a checkpoint of its folder) or, when there is none,
     started from ``cfg.init_from``'s networks: resume wins."""
     frames_done = state["counters"]["frames"] if state else 0
-    lane = build_lane(cfg, run_dir, sink, frames_done, algo_factory, stream)
+    lane = build_lane(cfg, run_dir, sink, frames_done, algo_factory, stream, helper)
     try:
         if state is not None:
             lane.load_state_dict(state)
@@ -174,7 +186,7 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
     k_seeds = len(folders)
     holder: dict = {}  # the stacked group, made with the first seed's lane
     lanes, sinks = [], []
-    locks = ExitStack()
+    locks, helper = ExitStack(), None
     try:
         if k_seeds > 1:
             hold_seed_folders(folders, configs, locks)
@@ -182,8 +194,10 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
             with stream.active():  # prepare_run seeds the stream with the seed, as a lone run
                 folder, state, sink = prepare_run(one, folder)
                 sinks.append(sink)
+                if k == 0:  # after prepare_run: the run's thread count is set
+                    helper = eval_helper(one)  # the seeds' evaluations take turns with it
                 factory = seed_factory(one, k, k_seeds, holder)
-                lanes.append(start_lane(one, folder, sink, state, factory, stream))
+                lanes.append(start_lane(one, folder, sink, state, factory, stream, helper))
         yield OffPolicyLoop(lanes, holder["group"])
     except FolderInUse:
         raise  # another process runs a seed's folder: its status is that process's
@@ -197,6 +211,8 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
                 lane.write_rows(block=True)
             lane.collector.shutdown()
             lane.evaluator.close()
+        if helper is not None:
+            helper.close()
         for sink in sinks:
             sink.close()
         locks.close()

@@ -1,0 +1,214 @@
+"""``eval_split``: the in-loop evaluation shares its side-by-side episodes with a second
+process. Every statistic and info key is the one-process evaluation's, bit for bit, whether
+the helper steps its share, declines it, fails or is gone; a run's rows are the same with and
+without it."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+import warnings
+
+import pytest
+import torch
+from hydra.utils import instantiate
+
+from sacrl.algos import SeedView
+from sacrl.envs import make_env
+from sacrl.evaluation import evaluate
+from sacrl.loops.eval_split import EpisodeHelper
+from sacrl.loops.offpolicy import build
+from sacrl.run import train
+from tests.conftest import make_cfg
+from tests.helpers import rows
+
+
+@pytest.fixture(scope="module")
+def helper():
+    helper = EpisodeHelper()
+    deadline = time.monotonic() + 120
+    while not helper.ready():  # the child imports torch and MuJoCo first
+        assert time.monotonic() < deadline, "the helper process did not start"
+        time.sleep(0.05)
+    yield helper
+    helper.close()
+
+
+def policy_of(algo: str, env_name: str, *overrides: str):
+    cfg = make_cfg(f"algo={algo}", f"env={env_name}", "env.max_episode_steps=80", *overrides)
+    env = make_env(cfg.env, seed=3)
+    torch.manual_seed(1)
+    agent = instantiate(cfg.algo, _convert_="all")(env, device="cpu")
+    return cfg, env, SeedView(agent, 0).policy
+
+
+def shares(monkeypatch, helper) -> list:
+    """What the helper gives back at each evaluation (None: the loop stepped them all)."""
+    got, start = [], helper.start
+
+    def spy(*args):
+        share = start(*args)
+        result = share.result
+
+        def kept():
+            got.append(result())
+            return got[-1]
+
+        share.result = kept
+        return share
+
+    monkeypatch.setattr(helper, "start", spy)
+    return got
+
+
+@pytest.mark.parametrize(
+    "algo, env_name, overrides",
+    [
+        ("td3", "ant", []),
+        ("sac", "ant_3leg", []),
+        ("sac_v", "stairs", []),
+        ("td3", "reacher", ["env.kwargs.tolerance=0.15"]),  # episodes of different lengths
+    ],
+)
+def test_a_split_evaluation_is_the_one_process_evaluation_bit_for_bit(
+    monkeypatch, helper, algo, env_name, overrides
+):
+    cfg, env, policy = policy_of(algo, env_name, *overrides)
+    keys = cfg.env.get("info_keys")
+    alone = evaluate(env, policy, episodes=5, seed=11, info_keys=keys)
+    got = shares(monkeypatch, helper)
+    split = evaluate(env, policy, episodes=5, seed=11, info_keys=keys, helper=helper)
+    assert len(got) == 1 and got[0] is not None and len(got[0]) == 2  # it stepped 2 of 5
+    assert split == alone  # every statistic and info key
+    assert alone["eval/return_std"] > 0
+    if env_name == "reacher":
+        assert 1 < alone["eval/length_mean"] < 80  # some ended early, some ran out
+
+
+def test_the_helper_follows_the_env_to_another_one(monkeypatch, helper):
+    """Its env copies are made from the spec it is sent: a 3-leg env after a 4-leg one."""
+    for env_name in ("ant", "ant_3leg", "ant"):
+        cfg, env, policy = policy_of("td3", env_name)
+        alone = evaluate(env, policy, episodes=4, seed=2)
+        assert evaluate(env, policy, episodes=4, seed=2, helper=helper) == alone
+
+
+def test_a_helper_whose_actions_differ_gives_its_episodes_back(monkeypatch, helper):
+    """The child checks its actions on the start observations against the loop's: where
+    they differ it steps nothing, and the loop steps those episodes itself."""
+    cfg, env, policy = policy_of("td3", "ant")
+    alone = evaluate(env, policy, episodes=4, seed=5)
+    start = helper.start
+
+    def off(spec, act, snapshots, obs, first, keys):
+        return start(spec, act, snapshots, obs, first + 1e-6, keys)
+
+    monkeypatch.setattr(helper, "start", off)
+    got = shares(monkeypatch, helper)
+    assert evaluate(env, policy, episodes=4, seed=5, helper=helper) == alone
+    assert got == [None] and not helper.gone  # declined, not dropped
+
+
+def test_a_helper_that_died_leaves_the_numbers_as_they_were(recwarn):
+    """A helper killed between evaluations: the loop warns once, steps every episode, and
+    the statistics do not change."""
+    helper = EpisodeHelper()
+    try:
+        while not helper.ready():
+            time.sleep(0.05)
+        cfg, env, policy = policy_of("sac", "ant")
+        alone = evaluate(env, policy, episodes=4, seed=5)
+        helper.proc.kill()
+        helper.proc.wait()
+        assert evaluate(env, policy, episodes=4, seed=5, helper=helper) == alone
+        assert helper.gone and not helper.ready()
+        assert evaluate(env, policy, episodes=4, seed=5, helper=helper) == alone
+        dropped = [w for w in recwarn.list if "eval_split" in str(w.message)]
+        assert len(dropped) == 1
+    finally:
+        helper.close()
+
+
+def test_a_helper_not_ready_yet_is_not_waited_for():
+    """Right after its start the child is still importing: the evaluation does not wait."""
+    helper = EpisodeHelper()
+    try:
+        cfg, env, policy = policy_of("td3", "reacher")
+        if helper.ready():
+            pytest.skip("the child was ready at once")
+        assert evaluate(env, policy, episodes=3, seed=1, helper=helper) == evaluate(
+            env, policy, episodes=3, seed=1
+        )
+    finally:
+        helper.close()
+
+
+def test_a_run_writes_the_same_rows_with_and_without_the_helper(tmp_path, monkeypatch):
+    """A whole run (evaluations at 150 and 300 frames): every row the same, and the helper
+    (started ready here: a run does not wait for its child) took its share of each."""
+    common = ["algo=td3", "env=ant", "env.max_episode_steps=60", "eval_episodes=4"]
+    train(make_cfg(*common, "eval_split=false"), tmp_path / "one")
+    ready = EpisodeHelper()
+    while not ready.ready():
+        time.sleep(0.05)
+    monkeypatch.setattr(build, "eval_helper", lambda cfg: ready)
+    got = shares(monkeypatch, ready)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # the helper was never dropped
+        train(make_cfg(*common, "eval_split=true"), tmp_path / "two")
+    assert rows(tmp_path / "two") == rows(tmp_path / "one")
+    assert len(got) == 2 and all(len(share) == 2 for share in got)  # 2 of 4 episodes each
+    assert ready.proc.poll() is not None  # the run closed it
+
+
+@pytest.mark.parametrize(
+    "overrides, wanted",
+    [
+        (["eval_split=auto", "threads=1"], False),  # one core: the child would share it
+        (["eval_split=auto", "threads=2"], True),
+        (["eval_split=true", "threads=1"], True),
+        (["eval_split=false", "threads=2"], False),
+        (["eval_split=true", "eval_overlap=thread"], False),  # evaluated beside training
+        (["eval_split=true", "eval_episodes=1"], False),
+        (["eval_split=true", "eval_every=0"], False),
+    ],
+)
+def test_when_the_run_starts_a_helper(monkeypatch, overrides, wanted):
+    monkeypatch.setattr(build, "EpisodeHelper", lambda: "a helper")
+    cfg = make_cfg(*overrides)
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(int(cfg.threads or 1))
+        assert (build.eval_helper(cfg) is not None) == wanted
+    finally:
+        torch.set_num_threads(before)
+
+
+SCRIPT = """
+import os, sys
+from hydra import compose, initialize_config_dir
+from sacrl.app import config_dir
+from sacrl.run import train
+
+with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):
+    cfg = compose("config", overrides=sys.argv[1:])
+train(cfg, os.path.join("runs", str(os.getpid())))  # no __main__ guard
+print("trained", flush=True)
+"""
+
+
+def test_a_script_without_a_main_guard_trains_once(tmp_path):
+    """The helper is not a multiprocessing child, which would import the run's script again:
+    a script that trains at import (no ``if __name__ == "__main__":``) trains once, and the
+    helper did not fail."""
+    (tmp_path / "script.py").write_text(SCRIPT)
+    tiny = ["total_frames=1500", "offpolicy.init_random_frames=100", "eval_every=500",
+            "offpolicy.batch_size=32", "algo.hidden_sizes=[32,32]", "threads=1", "eval_episodes=2",
+            "progress=false", "algo=td3", "env=reacher", "eval_split=true"]  # fmt: skip
+    out = subprocess.run([sys.executable, "script.py", *tiny], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=600)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.count("trained") == 1
+    assert len(list((tmp_path / "runs").iterdir())) == 1  # one run, no second one
+    assert "eval_split" not in out.stderr  # the helper was not dropped
