@@ -26,6 +26,10 @@ taken a minute apart on the same process:
 - ``sacrl_eval_thread`` (with ``--eval-thread``): a second run of the same settings with
   ``eval_overlap=thread`` (the evaluation in a thread beside training), chunks as
   ``sacrl_eval``'s; a chunk's time runs until its evaluation's row is in.
+- ``sacrl_eval_unsplit`` (with ``--eval-unsplit``): a second run of the same settings with
+  ``eval_split=false`` (every episode of the in-loop evaluation in the loop's process; the
+  first run shares them with its helper process where ``eval_split=auto`` starts one, at 2
+  threads), chunks as ``sacrl_eval``'s.
 
 Each loop chunk also times the loop's own updates (the agent's ``update`` calls), and the
 tables give the update's share of the chunk's seconds: the same end-to-end / update ratio,
@@ -68,16 +72,34 @@ RATIOS = {  # ratio name -> (numerator, denominator); TARGETS' names
 # Beside the targets: sacrl's update against SB3's (its ``train`` call, one gradient step,
 # timed inside the sb3 chunks), and the most sacrl / SB3 could be with a loop that cost
 # nothing beside its update (update / sb3).
-# --lag: the same run with offpolicy.collect_overlap=true (each batch collected in a thread
-# while the previous batch's updates run), evaluation off, against the update and SB3
+# Second runs of the same settings beside the first, each a kind of its own, by option:
+# (its kind, its overrides, whether its chunks hold the evaluation, its ratios, the ratio
+# every round of which its table lists, what its table says the run is).
+# --lag: offpolicy.collect_overlap=true (each batch collected in a thread while the previous
+# batch's updates run), evaluation off, against the update, SB3 and the plain loop
 LAG = "sacrl_lag"
 LAG_RATIOS = {"lag_over_update": (LAG, "update"), "lag_over_sb3": (LAG, "sb3"),
               "lag_over_sacrl": (LAG, "sacrl")}  # fmt: skip
-# --eval-thread: the same run with eval_overlap=thread, the default evaluation, against the
-# update and the in-loop evaluation
+# --eval-thread: eval_overlap=thread, the default evaluation, against the update and the
+# in-loop evaluation
 EVAL_THREAD = "sacrl_eval_thread"
 EVAL_THREAD_RATIOS = {"eval_thread_over_update": (EVAL_THREAD, "update"),
                       "eval_thread_over_eval": (EVAL_THREAD, "sacrl_eval")}  # fmt: skip
+# --eval-unsplit: eval_split=false, the in-loop evaluation's episodes all in the loop's
+# process (the first run shares them with its helper process where eval_split=auto does)
+UNSPLIT = "sacrl_eval_unsplit"
+UNSPLIT_RATIOS = {"unsplit_over_update": (UNSPLIT, "update"),
+                  "eval_over_unsplit": ("sacrl_eval", UNSPLIT)}  # fmt: skip
+VARIANTS = {
+    "lag": (LAG, ["offpolicy.collect_overlap=true"], False, LAG_RATIOS, "lag_over_sb3",
+            "`offpolicy.collect_overlap=true` (evaluation off, chunks as sacrl's)"),
+    "eval_thread": (EVAL_THREAD, ["eval_overlap=thread"], True, EVAL_THREAD_RATIOS,
+                    "eval_thread_over_eval",
+                    "`eval_overlap=thread` (the default evaluation, chunks as sacrl_eval's)"),
+    "eval_unsplit": (UNSPLIT, ["eval_split=false"], True, UNSPLIT_RATIOS, "eval_over_unsplit",
+                     "`eval_split=false` (the default evaluation all in the loop's process, "
+                     "chunks as sacrl_eval's)"),
+}  # fmt: skip
 BOUNDS = {"update_over_sb3_update": ("update", "sb3_update"),
           "update_over_sb3": ("update", "sb3")}  # fmt: skip
 
@@ -206,18 +228,13 @@ def cell(env: str, algo: str, args) -> dict:
             "sacrl_eval": lambda: run.frames(EVAL_EVERY, evaluate=True),
             "sb3": lambda: sb3.frames(args.sb3_frames),
         }
-        kinds = KINDS
-        if args.lag:  # a second run of the same settings with collect_overlap on
-            lagged = Run(env, algo, args, stack, ["offpolicy.collect_overlap=true"])
-            chunk[LAG] = lambda: lagged.frames(args.frames, evaluate=False)
-            kinds = (*kinds, LAG)
-        if args.eval_thread:  # a second run of the same settings, evaluating in a thread
-            threaded = Run(env, algo, args, stack, ["eval_overlap=thread"])
-            chunk[EVAL_THREAD] = lambda: threaded.frames(EVAL_EVERY, evaluate=True)
-            kinds = (*kinds, EVAL_THREAD)
-        runs = {"sacrl": run, "sacrl_eval": run}  # the runs whose chunks time their updates
-        runs.update({LAG: lagged} if args.lag else {})
-        runs.update({EVAL_THREAD: threaded} if args.eval_thread else {})
+        kinds, runs = KINDS, {"sacrl": run, "sacrl_eval": run}  # runs: chunks time updates
+        for option, (kind, extra, evaluate, *_) in VARIANTS.items():
+            if getattr(args, option):
+                second = runs[kind] = Run(env, algo, args, stack, extra)
+                frames = EVAL_EVERY if evaluate else args.frames
+                chunk[kind] = lambda r=second, n=frames, e=evaluate: r.frames(n, evaluate=e)
+                kinds = (*kinds, kind)
         rates: dict[str, list[float]] = {k: [] for k in kinds}
         shares: dict[str, list[float]] = {k: [] for k in runs}
         for r in range(args.rounds):
@@ -228,8 +245,9 @@ def cell(env: str, algo: str, args) -> dict:
                 print(f"{env} {algo} round {r} {kind}: {rates[kind][-1]:.1f}/s", flush=True)
         lengths = run.eval_lengths()
         rates["sb3_update"] = sb3.update_rates
-    pairs = {**RATIOS, **BOUNDS, **(LAG_RATIOS if args.lag else {}),
-             **(EVAL_THREAD_RATIOS if args.eval_thread else {})}  # fmt: skip
+    pairs = {**RATIOS, **BOUNDS}
+    for option, (_, _, _, ratios, *_) in VARIANTS.items():
+        pairs.update(ratios if getattr(args, option) else {})
     ratios = {
         name: [a / b for a, b in zip(rates[num], rates[den], strict=True)]
         for name, (num, den) in pairs.items()
@@ -255,6 +273,7 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--lag", action="store_true", help="also a run with collect_overlap on")
     p.add_argument("--eval-thread", action="store_true", help="also a run with eval_overlap=thread")
+    p.add_argument("--eval-unsplit", action="store_true", help="also a run with eval_split=false")
     p.add_argument("--note", default="", help="what else ran on the host")
     p.add_argument("--name", default="end_to_end_ab")
     args = p.parse_args()
@@ -310,30 +329,9 @@ def table(rows: list[dict], meta: dict) -> list[str]:
     for r in rows:
         lines.append(f"| {r['env']} | {r['algo']} | {r['median']['sb3_update']:.1f} | "
                      + " | ".join(f"{r['ratio'][n]:.2f}" for n in BOUNDS) + " |")  # fmt: skip
-    lag = [r for r in rows if LAG in r["median"]]
-    if lag:
-        lines += ["", f"`--lag`: the same run with `offpolicy.collect_overlap=true` ({LAG}, "
-                  "evaluation off, chunks as sacrl's), medians of the rounds' ratios, and "
-                  "every round's lag / sb3:", "",
-                  f"| env | algo | {LAG} f/s | " + " | ".join(LAG_RATIOS) + " | rounds |",
-                  "|---|---|---|---|---|---|---|"]  # fmt: skip
-        for r in lag:
-            each = ", ".join(f"{x:.2f}" for x in r["ratios"]["lag_over_sb3"])
-            lines.append(f"| {r['env']} | {r['algo']} | {r['median'][LAG]:.1f} | "
-                         + " | ".join(f"{r['ratio'][n]:.2f}" for n in LAG_RATIOS)
-                         + f" | {each} |")  # fmt: skip
-    threaded = [r for r in rows if EVAL_THREAD in r["median"]]
-    if threaded:
-        lines += ["", f"`--eval-thread`: the same run with `eval_overlap=thread` ({EVAL_THREAD}, "
-                  "the default evaluation, chunks as sacrl_eval's), medians of the rounds' "
-                  "ratios, and every round's thread / in-loop evaluation:", "",
-                  f"| env | algo | {EVAL_THREAD} f/s | " + " | ".join(EVAL_THREAD_RATIOS)
-                  + " | rounds |", "|---|---|---|---|---|---|"]  # fmt: skip
-        for r in threaded:
-            each = ", ".join(f"{x:.2f}" for x in r["ratios"]["eval_thread_over_eval"])
-            lines.append(f"| {r['env']} | {r['algo']} | {r['median'][EVAL_THREAD]:.1f} | "
-                         + " | ".join(f"{r['ratio'][n]:.2f}" for n in EVAL_THREAD_RATIOS)
-                         + f" | {each} |")  # fmt: skip
+    for option, (kind, _, _, ratios, each_of, what) in VARIANTS.items():
+        lines += variant_lines([r for r in rows if kind in r["median"]], option, kind, ratios,
+                               each_of, what)  # fmt: skip
     lines += ["", "Every round's ratios, and the evaluations' mean episode lengths:", "",
               "| env | algo | " + " | ".join(RATIOS) + " | eval lengths |",
               "|---|---|---|---|---|---|"]  # fmt: skip
@@ -341,6 +339,25 @@ def table(rows: list[dict], meta: dict) -> list[str]:
         each = " | ".join(", ".join(f"{x:.2f}" for x in r["ratios"][n]) for n in RATIOS)
         lengths = ", ".join(f"{x:.0f}" for x in r["eval_length_mean"])
         lines.append(f"| {r['env']} | {r['algo']} | {each} | {lengths} |")
+    return lines
+
+
+def variant_lines(rows: list[dict], option: str, kind: str, ratios: dict, each_of: str,
+                  what: str) -> list[str]:  # fmt: skip
+    """The table of a second run (``VARIANTS``): its rate, its ratios' medians and every
+    round's ``each_of``."""
+    if not rows:
+        return []
+    flag = "--" + option.replace("_", "-")
+    lines = ["", f"`{flag}`: the same run with {what} ({kind}), medians of the rounds' ratios, "
+             f"and every round's {each_of}:", "",
+             f"| env | algo | {kind} f/s | " + " | ".join(ratios) + " | rounds |",
+             "|---|---|---|" + "---|" * len(ratios) + "---|"]  # fmt: skip
+    for r in rows:
+        each = ", ".join(f"{x:.2f}" for x in r["ratios"][each_of])
+        lines.append(f"| {r['env']} | {r['algo']} | {r['median'][kind]:.1f} | "
+                     + " | ".join(f"{r['ratio'][n]:.2f}" for n in ratios)
+                     + f" | {each} |")  # fmt: skip
     return lines
 
 
