@@ -5,10 +5,12 @@ without it."""
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 import time
 import warnings
+from pathlib import Path
 
 import pytest
 import torch
@@ -212,3 +214,62 @@ def test_a_script_without_a_main_guard_trains_once(tmp_path):
     assert out.stdout.count("trained") == 1
     assert len(list((tmp_path / "runs").iterdir())) == 1  # one run, no second one
     assert "eval_split" not in out.stderr  # the helper was not dropped
+
+
+def helpers_of(pid: int) -> list[int]:
+    """The pids of the eval_split helpers whose parent is ``pid``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes().split(b"\0")
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == pid and b"sacrl.loops.eval_split" in cmdline:
+            found.append(int(entry.name))
+    return found
+
+
+def gone(pid: int, seconds: float = 20.0) -> bool:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if not Path(f"/proc/{pid}").exists() or "Z" in _state(pid):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+@pytest.mark.parametrize("how", ["kill -9", "SIGTERM"])
+def test_a_stopped_run_leaves_no_helper_behind(tmp_path, how):
+    """A run killed with -9 takes its helper along (an idle helper sees its pipe close; a
+    busy one gets PR_SET_PDEATHSIG's SIGKILL); one stopped with SIGTERM closes it on its way
+    out."""
+    run_dir = tmp_path / "run"
+    args = ["algo=td3", "env=reacher", "total_frames=200000", "offpolicy.init_random_frames=100",
+            "offpolicy.batch_size=32", "algo.hidden_sizes=[32,32]", "threads=1",
+            "eval_split=true", "progress=false", f"hydra.run.dir={run_dir}"]  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "sacrl", *args], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    try:
+        deadline, found = time.monotonic() + 120, []
+        while not found and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.1)
+            found = helpers_of(proc.pid)
+        assert found, "the run started no helper"
+        proc.send_signal(signal.SIGKILL if how == "kill -9" else signal.SIGTERM)
+        proc.wait(timeout=120)
+        assert gone(found[0]), f"the helper {found[0]} outlived its run ({how})"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
