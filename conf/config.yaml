@@ -24,8 +24,8 @@ eval_overlap: false        # evaluate while training goes on (the off-policy loo
                            # this process) | process (a child; true means the same) | false;
                            # the same numbers either way, rows written when they come in
 eval_split: auto           # the in-loop evaluation's episodes shared with a second process
-                           # (the same numbers, ~1.7x faster on Ant): auto = with 2+ threads
-                           # | true | false
+                           # (the same numbers, ~1.8x faster on Ant): auto = with 2+ threads
+                           # and evaluations of 2000+ env steps (Ant, not Reacher) | true | false
 ckpt_every: 10000          # ckpt/last.pt (also written at the end and on Ctrl-C/SIGTERM)
 
 # The off-policy loop (sac, sac_v, td3 and the TorchRL losses); algo=es has its own keys

@@ -154,7 +154,7 @@ def test_a_run_writes_the_same_rows_with_and_without_the_helper(tmp_path, monkey
     ready = EpisodeHelper()
     while not ready.ready():
         time.sleep(0.05)
-    monkeypatch.setattr(build, "eval_helper", lambda cfg: ready)
+    monkeypatch.setattr(build, "eval_helper", lambda cfg, env: ready)
     got = shares(monkeypatch, ready)
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # the helper was never dropped
@@ -164,27 +164,51 @@ def test_a_run_writes_the_same_rows_with_and_without_the_helper(tmp_path, monkey
     assert ready.proc.poll() is not None  # the run closed it
 
 
+def test_a_seed_group_shares_one_helper(tmp_path, monkeypatch):
+    """seeds_per_process=2: one helper for both seeds' evaluations, each seed's rows as
+    without it."""
+    common = ["algo=td3", "env=ant", "env.max_episode_steps=60", "eval_episodes=4",
+              "seeds_per_process=2"]  # fmt: skip
+    train(make_cfg(*common, "eval_split=false"), tmp_path / "one")
+    ready, made = EpisodeHelper(), []
+    while not ready.ready():
+        time.sleep(0.05)
+    monkeypatch.setattr(build, "eval_helper", lambda cfg, env: made.append(cfg.seed) or ready)
+    got = shares(monkeypatch, ready)
+    train(make_cfg(*common, "eval_split=true"), tmp_path / "two")
+    for seed in ("seed0", "seed1"):
+        assert rows(tmp_path / "two" / seed) == rows(tmp_path / "one" / seed)
+    assert made == [0]  # made once, by the first seed's lane
+    assert len(got) == 4 and all(got)  # 2 evaluations of each seed, each shared
+
+
 @pytest.mark.parametrize(
     "overrides, wanted",
     [
-        (["eval_split=auto", "threads=1"], False),  # one core: the child would share it
-        (["eval_split=auto", "threads=2"], True),
-        (["eval_split=true", "threads=1"], True),
-        (["eval_split=false", "threads=2"], False),
-        (["eval_split=true", "eval_overlap=thread"], False),  # evaluated beside training
-        (["eval_split=true", "eval_episodes=1"], False),
-        (["eval_split=true", "eval_every=0"], False),
+        (["env=ant", "eval_split=auto", "threads=1"], False),  # one core: it would share it
+        (["env=ant", "eval_split=auto", "threads=2"], True),  # 10 x 1000 steps
+        (["env=stairs", "eval_split=auto", "threads=2"], True),
+        (["env=reacher", "eval_split=auto", "threads=2"], False),  # 10 x 50: 0.05 s
+        (["env=ant", "env.max_episode_steps=150", "eval_split=auto", "threads=2"], False),
+        (["env=reacher", "eval_split=true", "threads=1"], True),
+        (["env=ant", "eval_split=false", "threads=2"], False),
+        (["env=ant", "eval_split=true", "eval_overlap=thread"], False),  # beside training
+        (["env=ant", "eval_split=true", "eval_episodes=1"], False),
+        (["env=ant", "eval_split=true", "eval_every=0"], False),
     ],
 )
 def test_when_the_run_starts_a_helper(monkeypatch, overrides, wanted):
     monkeypatch.setattr(build, "EpisodeHelper", lambda: "a helper")
-    cfg = make_cfg(*overrides)
+    given = any(o.startswith("eval_episodes=") for o in overrides)
+    cfg = make_cfg(*overrides, *([] if given else ["eval_episodes=10"]), tiny=False)
+    env = make_env(cfg.env, seed=0)
     before = torch.get_num_threads()
     try:
         torch.set_num_threads(int(cfg.threads or 1))
-        assert (build.eval_helper(cfg) is not None) == wanted
+        assert (build.eval_helper(cfg, env) is not None) == wanted
     finally:
         torch.set_num_threads(before)
+        env.close()
 
 
 SCRIPT = """

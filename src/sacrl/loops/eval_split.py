@@ -12,8 +12,10 @@ steps, and gives back None where they differ. Where the child is not ready yet (
 torch and MuJoCo when the run starts), is gone, or fails, the loop steps those episodes
 itself: nothing is lost and the numbers do not change, only the time.
 
-Measured on a 2-core Intel Xeon: an Ant evaluation (10 episodes of 1,000 steps) 2.5 s in one
-process, 1.46 s in two (``bench/results/eval_split_xeon.md``).
+Measured on a 2-core Intel Xeon: an Ant evaluation (10 episodes of 1,000 steps) 1.76-1.84x
+faster (TD3: 2.98 s in one process, 1.75 s in two), a Reacher one (10 x 50 steps, 0.05 s)
+about as fast (``bench/results/eval_split_xeon.md``); so ``eval_split=auto`` leaves
+evaluations under 2,000 steps to the loop (``offpolicy/build.py``'s ``eval_helper``).
 """
 
 from __future__ import annotations

@@ -16,7 +16,9 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from sacrl import status as run_status
 from sacrl.algos.policies import lagged_copy
 from sacrl.envs import make_env, make_train_env
+from sacrl.envs.batched import batched_step
 from sacrl.errors import FolderInUse
+from sacrl.evaluation import time_limit
 from sacrl.loops.common import Evaluator
 from sacrl.loops.eval_process import EvalProcess, EvalSpec
 from sacrl.loops.eval_split import EpisodeHelper
@@ -71,22 +73,35 @@ def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
 OVERLAPPED = {True: EvalProcess, "process": EvalProcess, "thread": EvalThread}
 
 
-def eval_helper(cfg: DictConfig) -> EpisodeHelper | None:
-    """The in-loop evaluation's second process (``eval_split``; ``loops/eval_split.py``):
-    ``auto`` where the run has two torch threads or more (so two cores) and evaluates more
-    than one episode in the loop, ``true`` wherever it evaluates in the loop."""
+# eval_split=auto starts a helper for evaluations of at least this many env steps (10
+# Ant episodes are 10,000, 1.8x faster with it; 10 Reacher ones are 500, 0.05 s, where it
+# gains nothing and would cost its start and memory)
+AUTO_SPLIT_STEPS = 2000
+
+
+def eval_helper(cfg: DictConfig, eval_env) -> EpisodeHelper | None:
+    """The in-loop evaluation's second process (``eval_split``; ``loops/eval_split.py``), or
+    None: ``true`` wherever the run evaluates more than one episode in the loop, ``auto``
+    there too where the run has two torch threads or more (two cores), the env steps its
+    episodes side by side and an evaluation is at least ``AUTO_SPLIT_STEPS`` steps long."""
     split = cfg.get("eval_split", False)
     if split is False or cfg.get("eval_overlap") or cfg.eval_episodes < 2 or not cfg.eval_every:
         return None
-    if split == "auto" and torch.get_num_threads() < 2:
-        return None
+    if split == "auto":
+        gym_env = eval_env.base_env._env  # make_env's: a gymnasium env under TorchRL's
+        if (torch.get_num_threads() < 2 or batched_step(type(gym_env.unwrapped)) is None
+                or cfg.eval_episodes * time_limit(gym_env) < AUTO_SPLIT_STEPS):  # fmt: skip
+            return None
     return EpisodeHelper()
 
 
 def build_lane(cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory=None,
-               stream=NO_STREAM, helper: EpisodeHelper | None = None) -> Lane:  # fmt: skip
+               stream=NO_STREAM, helpers: list | None = None) -> Lane:  # fmt: skip
     """One seed's lane; ``algo_factory(env, device)`` builds its algorithm (by default from
-    ``cfg.algo``; a seed group passes its seeds' views)."""
+    ``cfg.algo``; a seed group passes its seeds' views). ``helpers``: the list that holds
+    the run's evaluation helper (``eval_helper``, None for none), made by the first lane,
+    after its ``prepare_run`` has set the thread count, and shared by the seeds' lanes; its
+    owner closes it. Without the list, no helper."""
     device = torch.device(cfg.device)
     env_cfg = start_config(cfg.env)  # every leg working until a scheduled switch
     train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.offpolicy.env_workers)
@@ -104,8 +119,10 @@ def build_lane(cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory
     if overlapped is not None:
         eval_env.close()  # the overlapped evaluation has its own
     else:
+        if helpers is not None and not helpers:
+            helpers.append(eval_helper(cfg, eval_env))
         evaluator = Evaluator(eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys,
-                              run_dir / "ckpt", sink, helper)  # fmt: skip
+                              run_dir / "ckpt", sink, helpers[0] if helpers else None)  # fmt: skip
     acting = None
     if cfg.offpolicy.get("collect_overlap"):  # its own weights and noise: see LaggedFeed
         noise = torch.Generator(device=device).manual_seed(cfg.seed + COLLECT_SEED_OFFSET)
@@ -126,11 +143,11 @@ def build_lane(cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory
 
 
 def start_lane(cfg, run_dir, sink, state, algo_factory=None, stream=NO_STREAM,
-               helper=None) -> Lane:  # fmt: skip
+               helpers: list | None = None) -> Lane:  # fmt: skip
     """The lane, resumed from ``state`` (a checkpoint of its folder) or, when there is none,
     started from ``cfg.init_from``'s networks: resume wins."""
     frames_done = state["counters"]["frames"] if state else 0
-    lane = build_lane(cfg, run_dir, sink, frames_done, algo_factory, stream, helper)
+    lane = build_lane(cfg, run_dir, sink, frames_done, algo_factory, stream, helpers)
     try:
         if state is not None:
             lane.load_state_dict(state)
@@ -186,7 +203,7 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
     k_seeds = len(folders)
     holder: dict = {}  # the stacked group, made with the first seed's lane
     lanes, sinks = [], []
-    locks, helper = ExitStack(), None
+    locks, helpers = ExitStack(), []  # helpers: the evaluation's, made by the first lane
     try:
         if k_seeds > 1:
             hold_seed_folders(folders, configs, locks)
@@ -194,10 +211,8 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
             with stream.active():  # prepare_run seeds the stream with the seed, as a lone run
                 folder, state, sink = prepare_run(one, folder)
                 sinks.append(sink)
-                if k == 0:  # after prepare_run: the run's thread count is set
-                    helper = eval_helper(one)  # the seeds' evaluations take turns with it
                 factory = seed_factory(one, k, k_seeds, holder)
-                lanes.append(start_lane(one, folder, sink, state, factory, stream, helper))
+                lanes.append(start_lane(one, folder, sink, state, factory, stream, helpers))
         yield OffPolicyLoop(lanes, holder["group"])
     except FolderInUse:
         raise  # another process runs a seed's folder: its status is that process's
@@ -211,8 +226,9 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
                 lane.write_rows(block=True)
             lane.collector.shutdown()
             lane.evaluator.close()
-        if helper is not None:
-            helper.close()
+        for helper in helpers:
+            if helper is not None:
+                helper.close()
         for sink in sinks:
             sink.close()
         locks.close()
