@@ -113,6 +113,10 @@ class EpisodeHelper:
         self.gone = True
 
     def close(self) -> None:
+        """End the child: a ready one at its next message, one still importing at once (it
+        holds nothing yet, and a short run need not wait for its imports)."""
+        if not self.ready():
+            self.proc.kill()
         try:
             self.conn.send_bytes(b"")  # the child's end-of-work message
         except (BrokenPipeError, OSError):
