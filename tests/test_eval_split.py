@@ -16,6 +16,7 @@ import pytest
 import torch
 from hydra.utils import instantiate
 
+from sacrl import evaluation
 from sacrl.algos import SeedView
 from sacrl.envs import make_env
 from sacrl.evaluation import evaluate
@@ -110,6 +111,25 @@ def test_a_helper_whose_actions_differ_gives_its_episodes_back(monkeypatch, help
     got = shares(monkeypatch, helper)
     assert evaluate(env, policy, episodes=4, seed=5, helper=helper) == alone
     assert got == [None] and not helper.gone  # declined, not dropped
+
+
+def test_an_answer_never_taken_does_not_reach_the_next_evaluation(monkeypatch, helper):
+    """An evaluation that raised after sending its share leaves the child's answer in the
+    pipe; the next evaluation gets its own episodes, not those."""
+    cfg, env, policy = policy_of("td3", "ant")
+    _, other, _ = policy_of("td3", "ant_3leg")
+
+    def fail(*args):
+        raise RuntimeError("raised mid-evaluation")
+
+    with monkeypatch.context() as m:  # the loop's own share of the episodes raises
+        m.setattr(evaluation, "step_side_by_side", fail)
+        with pytest.raises(RuntimeError, match="raised mid-evaluation"):
+            evaluate(other, policy, episodes=4, seed=9, helper=helper)
+    assert helper.owed  # its answer is still on its way
+    assert evaluate(env, policy, episodes=4, seed=5, helper=helper) == evaluate(
+        env, policy, episodes=4, seed=5
+    )
 
 
 def test_a_helper_that_died_leaves_the_numbers_as_they_were(recwarn):

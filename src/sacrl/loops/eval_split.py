@@ -64,6 +64,7 @@ class EpisodeHelper:
         self.conn = Connection(mine.detach())
         self.up = False  # the child said it is ready
         self.gone = False  # it failed or died: the loop steps every episode
+        self.owed = False  # an answer is on its way that no one has taken yet
 
     def ready(self) -> bool:
         """Whether the child can take episodes now (it never waits for the child's start)."""
@@ -79,19 +80,24 @@ class EpisodeHelper:
     def start(self, spec, act, snapshots, obs, alone, keys) -> Share:
         """Send episodes: their env's gymnasium spec, the acting module ``act``, each
         episode's start state, start observation and first action as the loop computed it,
-        and the info keys."""
+        and the info keys. An answer to an earlier share that was never taken (its
+        evaluation raised) is taken and dropped first, so each answer meets its share."""
+        if self.owed:
+            self.receive()
         buf = io.BytesIO()
         torch.save((spec, act, snapshots, obs, alone, keys), buf)
         try:
             self.conn.send_bytes(buf.getbuffer())
+            self.owed = True
         except (BrokenPipeError, OSError):
             self._drop("it is gone")
         return Share(self)
 
     def receive(self):
         """The child's episodes, or None (it declined, failed or died)."""
-        if self.gone:
+        if self.gone or not self.owed:
             return None
+        self.owed = False
         try:
             status, value = self.conn.recv()
         except (EOFError, OSError):
