@@ -47,21 +47,24 @@ def policy_of(algo: str, env_name: str, *overrides: str):
 
 
 def shares(monkeypatch, helper) -> list:
-    """What the helper gives back at each evaluation (None: the loop stepped them all)."""
-    got, start = [], helper.start
+    """What the helper gives back at each evaluation it was sent episodes for (None: it
+    declined, and the loop stepped them)."""
+    got, start, receive = [], helper.start, helper.receive
+    sent = []
 
-    def spy(*args):
-        share = start(*args)
-        result = share.result
+    def spy_start(*args):
+        start(*args)  # which takes an answer owed from before: not this evaluation's
+        sent.append(True)
 
-        def kept():
-            got.append(result())
-            return got[-1]
+    def spy_receive():
+        answer = receive()
+        if sent:
+            sent.clear()
+            got.append(answer)
+        return answer
 
-        share.result = kept
-        return share
-
-    monkeypatch.setattr(helper, "start", spy)
+    monkeypatch.setattr(helper, "start", spy_start)
+    monkeypatch.setattr(helper, "receive", spy_receive)
     return got
 
 

@@ -218,11 +218,10 @@ def lockstep_episodes(env, policy, episodes: int, keys: list[str], helper=None):
     if not rows_alone(act, obs, alone):
         return None
     limit, mine = time_limit(gym_env), episodes - episodes // 2
-    theirs = None
     if helper is not None and helper.ready():
-        theirs = helper.start(gym_env.spec, act, snapshots[mine:], obs[mine:], alone[mine:], keys)
+        helper.start(gym_env.spec, act, snapshots[mine:], obs[mine:], alone[mine:], keys)
     results = step_side_by_side(copies[:mine], obs[:mine], act, keys, limit)
-    rest = theirs.result() if theirs is not None else None
+    rest = helper.receive() if helper is not None else None  # None: nothing was sent
     if rest is None:
         rest = step_side_by_side(copies[mine:], obs[mine:], act, keys, limit)
     return [_episode_result(*episode) for episode in results + rest]

@@ -42,7 +42,7 @@ from sacrl.loops.common import die_with_parent
 
 class EpisodeHelper:
     """The loop's end of the child: ``ready()``, ``start(...)`` a share of an evaluation's
-    episodes, ``close()``. One evaluation at a time.
+    episodes, ``receive()`` them, ``close()``. One evaluation at a time.
 
     The child is ``python -m sacrl.loops.eval_split``, not a multiprocessing child: those
     import the script that started the run again (``spawn``), and a script without an
@@ -77,7 +77,7 @@ class EpisodeHelper:
             self._drop("it died while starting")
         return self.up and not self.gone
 
-    def start(self, spec, act, snapshots, obs, alone, keys) -> Share:
+    def start(self, spec, act, snapshots, obs, alone, keys) -> None:
         """Send episodes: their env's gymnasium spec, the acting module ``act``, each
         episode's start state, start observation and first action as the loop computed it,
         and the info keys. An answer to an earlier share that was never taken (its
@@ -91,10 +91,9 @@ class EpisodeHelper:
             self.owed = True
         except (BrokenPipeError, OSError):
             self._drop("it is gone")
-        return Share(self)
 
     def receive(self):
-        """The child's episodes, or None (it declined, failed or died)."""
+        """The child's episodes, or None (none were sent, or it declined, failed or died)."""
         if self.gone or not self.owed:
             return None
         self.owed = False
@@ -133,16 +132,6 @@ class EpisodeHelper:
             self.proc.kill()
             self.proc.wait()
         self.conn.close()
-
-
-class Share:
-    """The helper's part of one evaluation: ``result()`` waits for its episodes."""
-
-    def __init__(self, helper: EpisodeHelper):
-        self.helper = helper
-
-    def result(self):
-        return self.helper.receive()
 
 
 def serve(conn, parent_pid: int) -> None:

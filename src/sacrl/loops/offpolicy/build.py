@@ -95,13 +95,11 @@ def eval_helper(cfg: DictConfig, eval_env) -> EpisodeHelper | None:
     return EpisodeHelper()
 
 
-def build_lane(cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory=None,
-               stream=NO_STREAM, helpers: list | None = None) -> Lane:  # fmt: skip
+def build_lane(
+    cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory=None, stream=NO_STREAM
+) -> Lane:
     """One seed's lane; ``algo_factory(env, device)`` builds its algorithm (by default from
-    ``cfg.algo``; a seed group passes its seeds' views). ``helpers``: the list that holds
-    the run's evaluation helper (``eval_helper``, None for none), made by the first lane,
-    after its ``prepare_run`` has set the thread count, and shared by the seeds' lanes; its
-    owner closes it. Without the list, no helper."""
+    ``cfg.algo``; a seed group passes its seeds' views)."""
     device = torch.device(cfg.device)
     env_cfg = start_config(cfg.env)  # every leg working until a scheduled switch
     train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.offpolicy.env_workers)
@@ -119,10 +117,9 @@ def build_lane(cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory
     if overlapped is not None:
         eval_env.close()  # the overlapped evaluation has its own
     else:
-        if helpers is not None and not helpers:
-            helpers.append(eval_helper(cfg, eval_env))
-        evaluator = Evaluator(eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys,
-                              run_dir / "ckpt", sink, helpers[0] if helpers else None)  # fmt: skip
+        evaluator = Evaluator(
+            eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys, run_dir / "ckpt", sink
+        )
     acting = None
     if cfg.offpolicy.get("collect_overlap"):  # its own weights and noise: see LaggedFeed
         noise = torch.Generator(device=device).manual_seed(cfg.seed + COLLECT_SEED_OFFSET)
@@ -142,12 +139,11 @@ def build_lane(cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory
     )
 
 
-def start_lane(cfg, run_dir, sink, state, algo_factory=None, stream=NO_STREAM,
-               helpers: list | None = None) -> Lane:  # fmt: skip
+def start_lane(cfg, run_dir, sink, state, algo_factory=None, stream=NO_STREAM) -> Lane:
     """The lane, resumed from ``state`` (a checkpoint of its folder) or, when there is none,
     started from ``cfg.init_from``'s networks: resume wins."""
     frames_done = state["counters"]["frames"] if state else 0
-    lane = build_lane(cfg, run_dir, sink, frames_done, algo_factory, stream, helpers)
+    lane = build_lane(cfg, run_dir, sink, frames_done, algo_factory, stream)
     try:
         if state is not None:
             lane.load_state_dict(state)
@@ -203,7 +199,7 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
     k_seeds = len(folders)
     holder: dict = {}  # the stacked group, made with the first seed's lane
     lanes, sinks = [], []
-    locks, helpers = ExitStack(), []  # helpers: the evaluation's, made by the first lane
+    locks, helper = ExitStack(), None
     try:
         if k_seeds > 1:
             hold_seed_folders(folders, configs, locks)
@@ -212,7 +208,10 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
                 folder, state, sink = prepare_run(one, folder)
                 sinks.append(sink)
                 factory = seed_factory(one, k, k_seeds, holder)
-                lanes.append(start_lane(one, folder, sink, state, factory, stream, helpers))
+                lanes.append(start_lane(one, folder, sink, state, factory, stream))
+        helper = eval_helper(cfg, lanes[0].evaluator.env)  # one for every seed's evaluator
+        for lane in lanes if helper is not None else []:
+            lane.evaluator.helper = helper
         yield OffPolicyLoop(lanes, holder["group"])
     except FolderInUse:
         raise  # another process runs a seed's folder: its status is that process's
@@ -226,9 +225,8 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
                 lane.write_rows(block=True)
             lane.collector.shutdown()
             lane.evaluator.close()
-        for helper in helpers:
-            if helper is not None:
-                helper.close()
+        if helper is not None:
+            helper.close()
         for sink in sinks:
             sink.close()
         locks.close()
