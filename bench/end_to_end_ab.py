@@ -1,11 +1,10 @@
 """End to end, the update alone and Stable-Baselines3, interleaved in one process.
 
-``end_to_end.py`` measures each kind in a fresh process. On the 2-core EPYC hosts the same
-measurement spreads by up to 20% from one process to the next (update-only Reacher TD3:
-82.2 and 112.0 updates/s in one window), more than the margins of issue 19's targets, so
-each window missed a different cell. Here the four kinds share one process per env and
-algo, in chunks, their order rotated each round, and each round's ratios compare chunks
-taken a minute apart on the same process:
+On the 2-core hosts the same measurement spreads by up to 20% from one process to the next
+(update-only Reacher TD3: 82.2 and 112.0 updates/s in one window), more than the margins of
+the targets below. So the four kinds share one process per env and algo, in chunks, their
+order rotated each round, and each round's ratios compare chunks taken a minute apart on the
+same process:
 
 - ``update``: the running agent's update (``update_rate.update``, as the loop calls it) on
   one batch drawn from the run's replay buffer, ``--updates`` timed after 5 untimed; the
@@ -14,22 +13,16 @@ taken a minute apart on the same process:
 - ``sacrl``: the run's own loop (``OffPolicyLoop.run``) with evaluation off, for ``--frames``
   frames: frames/s from the call to the moment its stop is granted (the checkpoint a stop
   writes is outside).
-- ``sacrl_eval``: the same loop with the default evaluation (``eval_every=2500``, 10
+- ``sacrl_eval``: the same loop with the default evaluation (``eval.every=2500``, 10
   episodes) for 2,500 frames, so the chunk holds exactly one evaluation, the default
   schedule's share.
-- ``sb3``: Stable-Baselines3's SAC or TD3 with the same settings (``throughput.sb3_model``),
+- ``sb3``: Stable-Baselines3's SAC or TD3 with the same settings (``_common.sb3_model``),
   its ``learn`` continued for ``--sb3-frames`` frames: frames/s between the chunk's first
   and last step callbacks.
-- ``sacrl_lag`` (with ``--lag``): a second run of the same settings with
-  ``offpolicy.collect_overlap=true`` (the next batch collected in a thread while this one's
-  updates run), evaluation off, chunks as ``sacrl``'s.
-- ``sacrl_eval_thread`` (with ``--eval-thread``): a second run of the same settings with
-  ``eval_overlap=thread`` (the evaluation in a thread beside training), chunks as
-  ``sacrl_eval``'s; a chunk's time runs until its evaluation's row is in.
 - ``sacrl_eval_unsplit`` (with ``--eval-unsplit``): a second run of the same settings with
-  ``eval_split=false`` (every episode of the in-loop evaluation in the loop's process; the
-  first run shares them with its helper process where ``eval_split=auto`` starts one, at 2
-  threads), chunks as ``sacrl_eval``'s.
+  ``runtime.eval_helper=false`` (every episode of the in-loop evaluation in the loop's
+  process; the first run shares them with its helper process where ``auto`` starts one, at
+  2 threads), chunks as ``sacrl_eval``'s.
 
 Each loop chunk also times the loop's own updates (the agent's ``update`` calls), and the
 tables give the update's share of the chunk's seconds: the same end-to-end / update ratio,
@@ -38,8 +31,8 @@ host whose speed moves by up to 20% between them.
 
 Both tools pass their 1,000 random frames and 500 learning frames before the first round.
 Every run is one process at ``--threads`` torch threads, batch 256, each algo's default
-networks, one update per frame, ``log_every`` and the evaluation at the defaults of
-``conf/config.yaml``. The tables quote each kind's median chunk rate and the median of the
+networks, one update per frame, ``offpolicy.log_every`` and the evaluation at the defaults
+of ``conf/``. The tables quote each kind's median chunk rate and the median of the
 rounds' ratios.
 
     python bench/end_to_end_ab.py --rounds 5 --note 'the study runs paused'
@@ -53,53 +46,30 @@ import statistics
 import sys
 import tempfile
 import time
+from contextlib import ExitStack
 from pathlib import Path
 
-import throughput as tp  # bench/, the script's own folder
 import torch
-from _common import host, write_results
-from end_to_end import GYM_ID, TARGETS, commit, nets
-from update_rate import update
+from _common import commit, host, sacrl_config, sacrl_overrides, sb3_model, write_results
+from update_rate import update  # bench/, the script's own folder
 
 KINDS = ("update", "sacrl", "sacrl_eval", "sb3")
-EVAL_EVERY = 2500  # conf/config.yaml's eval_every
+EVAL_EVERY = 2500  # conf/'s eval.every
 WARMUP, LEARNING = 1000, 500  # random frames, then learning frames, before the first round
+TARGETS = {"off_over_update": 0.9, "eval_over_update": 0.8, "sacrl_over_sb3": 1.5}
 RATIOS = {  # ratio name -> (numerator, denominator); TARGETS' names
     "off_over_update": ("sacrl", "update"),
     "eval_over_update": ("sacrl_eval", "update"),
     "sacrl_over_sb3": ("sacrl", "sb3"),
 }
-# Beside the targets: sacrl's update against SB3's (its ``train`` call, one gradient step,
-# timed inside the sb3 chunks), and the most sacrl / SB3 could be with a loop that cost
-# nothing beside its update (update / sb3).
-# Second runs of the same settings beside the first, each a kind of its own, by option:
-# (its kind, its overrides, whether its chunks hold the evaluation, its ratios, the ratio
-# every round of which its table lists, what its table says the run is).
-# --lag: offpolicy.collect_overlap=true (each batch collected in a thread while the previous
-# batch's updates run), evaluation off, against the update, SB3 and the plain loop
-LAG = "sacrl_lag"
-LAG_RATIOS = {"lag_over_update": (LAG, "update"), "lag_over_sb3": (LAG, "sb3"),
-              "lag_over_sacrl": (LAG, "sacrl")}  # fmt: skip
-# --eval-thread: eval_overlap=thread, the default evaluation, against the update and the
-# in-loop evaluation
-EVAL_THREAD = "sacrl_eval_thread"
-EVAL_THREAD_RATIOS = {"eval_thread_over_update": (EVAL_THREAD, "update"),
-                      "eval_thread_over_eval": (EVAL_THREAD, "sacrl_eval")}  # fmt: skip
-# --eval-unsplit: eval_split=false, the in-loop evaluation's episodes all in the loop's
-# process (the first run shares them with its helper process where eval_split=auto does)
+# --eval-unsplit: a second run with runtime.eval_helper=false, the in-loop evaluation's
+# episodes all in the loop's process, against the update and the first run's evaluation
 UNSPLIT = "sacrl_eval_unsplit"
 UNSPLIT_RATIOS = {"unsplit_over_update": (UNSPLIT, "update"),
                   "eval_over_unsplit": ("sacrl_eval", UNSPLIT)}  # fmt: skip
-VARIANTS = {
-    "lag": (LAG, ["offpolicy.collect_overlap=true"], False, LAG_RATIOS, "lag_over_sb3",
-            "`offpolicy.collect_overlap=true` (evaluation off, chunks as sacrl's)"),
-    "eval_thread": (EVAL_THREAD, ["eval_overlap=thread"], True, EVAL_THREAD_RATIOS,
-                    "eval_thread_over_eval",
-                    "`eval_overlap=thread` (the default evaluation, chunks as sacrl_eval's)"),
-    "eval_unsplit": (UNSPLIT, ["eval_split=false"], True, UNSPLIT_RATIOS, "eval_over_unsplit",
-                     "`eval_split=false` (the default evaluation all in the loop's process, "
-                     "chunks as sacrl_eval's)"),
-}  # fmt: skip
+# Beside the targets: sacrl's update against SB3's (its ``train`` call, one gradient step,
+# timed inside the sb3 chunks), and the most sacrl / SB3 could be with a loop that cost
+# nothing beside its update (update / sb3).
 BOUNDS = {"update_over_sb3_update": ("update", "sb3_update"),
           "update_over_sb3": ("update", "sb3")}  # fmt: skip
 
@@ -111,12 +81,10 @@ class Run:
         from sacrl.loops.offpolicy import opened_run
         from sacrl.schema import validate
 
-        overrides = tp.sacrl_overrides(
-            algo, GYM_ID[env], WARMUP, 10**7, args.threads,
-            [*nets(algo), "log_every=1000", f"eval_every={EVAL_EVERY}", "eval_episodes=10",
-             *extra],
-        )  # fmt: skip
-        cfg = tp.sacrl_config(overrides)
+        cfg = sacrl_config(sacrl_overrides(
+            algo, env, WARMUP, 10**7, args.threads,
+            ["offpolicy.log_every=1000", f"eval.every={EVAL_EVERY}", "eval.episodes=10", *extra],
+        ))  # fmt: skip
         validate(cfg)
         self.dir = Path(stack.enter_context(tempfile.TemporaryDirectory()))
         self.loop = stack.enter_context(opened_run(cfg, self.dir))
@@ -144,10 +112,6 @@ class Run:
         def stop() -> bool:
             if self.loop.counters.frames < end:
                 return False
-            self.lane.write_rows(block=True)  # an overlapped evaluation's row is in
-            # the last query is the loop's own, after the last batch's updates and hooks; a
-            # lagged feed asks first, before them (whether to collect ahead), and timing
-            # from that first query left one batch's updates out of the lag's chunks
             granted["t"] = time.perf_counter()
             return True
 
@@ -186,7 +150,7 @@ class SB3:
     def __init__(self, env: str, algo: str, args):
         from stable_baselines3.common.callbacks import BaseCallback
 
-        self.model = tp.sb3_model(algo, GYM_ID[env], WARMUP, 10**7, args.threads, nets(algo))
+        self.model = sb3_model(algo, env, WARMUP, args.threads)
         self.times: list[float] = []
         times = self.times
 
@@ -218,8 +182,6 @@ class SB3:
 
 
 def cell(env: str, algo: str, args) -> dict:
-    from contextlib import ExitStack
-
     with ExitStack() as stack:
         run, sb3 = Run(env, algo, args, stack), SB3(env, algo, args)
         chunk = {
@@ -229,12 +191,10 @@ def cell(env: str, algo: str, args) -> dict:
             "sb3": lambda: sb3.frames(args.sb3_frames),
         }
         kinds, runs = KINDS, {"sacrl": run, "sacrl_eval": run}  # runs: chunks time updates
-        for option, (kind, extra, evaluate, *_) in VARIANTS.items():
-            if getattr(args, option):
-                second = runs[kind] = Run(env, algo, args, stack, extra)
-                frames = EVAL_EVERY if evaluate else args.frames
-                chunk[kind] = lambda r=second, n=frames, e=evaluate: r.frames(n, evaluate=e)
-                kinds = (*kinds, kind)
+        if args.eval_unsplit:
+            second = runs[UNSPLIT] = Run(env, algo, args, stack, ["runtime.eval_helper=false"])
+            chunk[UNSPLIT] = lambda: second.frames(EVAL_EVERY, evaluate=True)
+            kinds = (*kinds, UNSPLIT)
         rates: dict[str, list[float]] = {k: [] for k in kinds}
         shares: dict[str, list[float]] = {k: [] for k in runs}
         for r in range(args.rounds):
@@ -245,9 +205,7 @@ def cell(env: str, algo: str, args) -> dict:
                 print(f"{env} {algo} round {r} {kind}: {rates[kind][-1]:.1f}/s", flush=True)
         lengths = run.eval_lengths()
         rates["sb3_update"] = sb3.update_rates
-    pairs = {**RATIOS, **BOUNDS}
-    for option, (_, _, _, ratios, *_) in VARIANTS.items():
-        pairs.update(ratios if getattr(args, option) else {})
+    pairs = {**RATIOS, **BOUNDS, **(UNSPLIT_RATIOS if args.eval_unsplit else {})}
     ratios = {
         name: [a / b for a, b in zip(rates[num], rates[den], strict=True)]
         for name, (num, den) in pairs.items()
@@ -271,9 +229,8 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=600, help="sacrl frames a chunk (k x 50)")
     p.add_argument("--sb3-frames", type=int, default=600, help="SB3 frames a chunk")
     p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--lag", action="store_true", help="also a run with collect_overlap on")
-    p.add_argument("--eval-thread", action="store_true", help="also a run with eval_overlap=thread")
-    p.add_argument("--eval-unsplit", action="store_true", help="also a run with eval_split=false")
+    p.add_argument("--eval-unsplit", action="store_true",
+                   help="also a run with runtime.eval_helper=false")  # fmt: skip
     p.add_argument("--note", default="", help="what else ran on the host")
     p.add_argument("--name", default="end_to_end_ab")
     args = p.parse_args()
@@ -329,9 +286,7 @@ def table(rows: list[dict], meta: dict) -> list[str]:
     for r in rows:
         lines.append(f"| {r['env']} | {r['algo']} | {r['median']['sb3_update']:.1f} | "
                      + " | ".join(f"{r['ratio'][n]:.2f}" for n in BOUNDS) + " |")  # fmt: skip
-    for option, (kind, _, _, ratios, each_of, what) in VARIANTS.items():
-        lines += variant_lines([r for r in rows if kind in r["median"]], option, kind, ratios,
-                               each_of, what)  # fmt: skip
+    lines += unsplit_lines([r for r in rows if UNSPLIT in r["median"]])
     lines += ["", "Every round's ratios, and the evaluations' mean episode lengths:", "",
               "| env | algo | " + " | ".join(RATIOS) + " | eval lengths |",
               "|---|---|---|---|---|---|"]  # fmt: skip
@@ -342,21 +297,20 @@ def table(rows: list[dict], meta: dict) -> list[str]:
     return lines
 
 
-def variant_lines(rows: list[dict], option: str, kind: str, ratios: dict, each_of: str,
-                  what: str) -> list[str]:  # fmt: skip
-    """The table of a second run (``VARIANTS``): its rate, its ratios' medians and every
-    round's ``each_of``."""
+def unsplit_lines(rows: list[dict]) -> list[str]:
+    """The table of the ``--eval-unsplit`` run: its rate, its ratios' medians and every
+    round's ``eval_over_unsplit``."""
     if not rows:
         return []
-    flag = "--" + option.replace("_", "-")
-    lines = ["", f"`{flag}`: the same run with {what} ({kind}), medians of the rounds' ratios, "
-             f"and every round's {each_of}:", "",
-             f"| env | algo | {kind} f/s | " + " | ".join(ratios) + " | rounds |",
-             "|---|---|---|" + "---|" * len(ratios) + "---|"]  # fmt: skip
+    lines = ["", "`--eval-unsplit`: the same run with `runtime.eval_helper=false` (the default "
+             f"evaluation all in the loop's process, chunks as sacrl_eval's; {UNSPLIT}), medians "
+             "of the rounds' ratios, and every round's eval_over_unsplit:", "",
+             f"| env | algo | {UNSPLIT} f/s | " + " | ".join(UNSPLIT_RATIOS) + " | rounds |",
+             "|---|---|---|" + "---|" * len(UNSPLIT_RATIOS) + "---|"]  # fmt: skip
     for r in rows:
-        each = ", ".join(f"{x:.2f}" for x in r["ratios"][each_of])
-        lines.append(f"| {r['env']} | {r['algo']} | {r['median'][kind]:.1f} | "
-                     + " | ".join(f"{r['ratio'][n]:.2f}" for n in ratios)
+        each = ", ".join(f"{x:.2f}" for x in r["ratios"]["eval_over_unsplit"])
+        lines.append(f"| {r['env']} | {r['algo']} | {r['median'][UNSPLIT]:.1f} | "
+                     + " | ".join(f"{r['ratio'][n]:.2f}" for n in UNSPLIT_RATIOS)
                      + f" | {each} |")  # fmt: skip
     return lines
 

@@ -1,30 +1,58 @@
-"""What ``eval_split`` saves: one evaluation with its episodes in one process against the same
-evaluation shared with the helper process (``sacrl.loops.eval_split``), alternated in one
-process on the same policy, env and seed. Both give the same numbers (checked every round
-here, and in tests/test_eval_split.py); this measures seconds per evaluation. The loop's
-process runs at ``--threads`` (2: a run on both cores, where ``eval_split=auto`` starts the
-helper); the evaluation's forwards run on one thread in either process.
+"""What the evaluation helper saves (``runtime.eval_helper``): one evaluation with its episodes
+in one process against the same evaluation shared with the helper process
+(``sacrl.evaluation.helper``), alternated in one process on the same policy, env and seed.
+Both give the same numbers (checked every round here, and in the tests); this measures
+seconds per evaluation. The loop's process runs at ``--threads`` (2: a run on both cores,
+where ``runtime.eval_helper=auto`` starts the helper); the evaluation's forwards run on one
+thread in either process.
 
     python bench/eval_split.py --envs reacher ant --algos sac td3 --repeats 6 --threads 2
 """
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import sys
 import time
 from pathlib import Path
 
-from _common import host, write_results  # bench/, the script's own folder
-from eval_rate import arguments, env_and_policy
+from _common import host, sacrl_config, write_results  # bench/, the script's own folder
 
-from sacrl import evaluation
-from sacrl.loops.eval_split import EpisodeHelper
+
+def arguments() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--envs", nargs="+", default=["reacher", "ant"])
+    p.add_argument("--algos", nargs="+", default=["sac", "td3"])
+    p.add_argument("--episodes", type=int, default=10)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--name", default="eval_split")
+    p.add_argument("--note", default="", help="what else ran on the host")
+    return p.parse_args()
+
+
+def env_and_policy(env_name: str, algo: str):
+    """The eval env and the policy a run's evaluation gets: the algo's default networks at
+    their initial weights (seed 0)."""
+    import torch
+    from hydra.utils import instantiate
+
+    from sacrl.algos import SeedView
+    from sacrl.envs import make_env
+
+    cfg = sacrl_config([f"algo={algo}", f"env={env_name}"])
+    env = make_env(cfg.env, seed=0)
+    torch.manual_seed(0)
+    agent = instantiate(cfg.algo, _convert_="all")(env, device="cpu")
+    return env, SeedView(agent, 0).policy
 
 
 def timed(env, policy, episodes: int, helper) -> tuple[float, dict]:
+    from sacrl.evaluation import evaluate
+
     start = time.perf_counter()
-    stats = evaluation.evaluate(env, policy, episodes, seed=7, helper=helper)
+    stats = evaluate(env, policy, episodes, seed=7, helper=helper)
     return time.perf_counter() - start, stats
 
 
@@ -36,7 +64,12 @@ def rss_mib(pid: int) -> float:
 
 
 def main() -> None:
-    args = arguments(__doc__, "eval_split")
+    import torch
+
+    from sacrl.evaluation.helper import EpisodeHelper
+
+    args = arguments()
+    torch.set_num_threads(args.threads)
     helper, start = EpisodeHelper(), time.time()
     while not helper.ready():
         time.sleep(0.05)

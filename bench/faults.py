@@ -26,9 +26,9 @@ from pathlib import Path
 
 RESULTS = Path(__file__).parent / "results"
 TINY = ["total_frames=600", "offpolicy.init_random_frames=100", "offpolicy.frames_per_batch=50",
-        "offpolicy.batch_size=32", "offpolicy.buffer_size=1000", "log_every=100",
-        "eval_every=150", "eval_episodes=2", "ckpt_every=100", "algo.hidden_sizes=[32,32]",
-        "threads=1", "progress=false"]  # fmt: skip
+        "offpolicy.batch_size=32", "offpolicy.buffer_size=1000", "offpolicy.log_every=100",
+        "eval.every=150", "eval.episodes=2", "ckpt_every=100", "algo.hidden_sizes=[32,32]",
+        "runtime.threads=1", "progress=false"]  # fmt: skip
 CASES: list[tuple[str, str, Callable]] = []
 
 
@@ -266,7 +266,7 @@ def cut_metrics(tmp: Path) -> tuple[bool, str]:
 def es_orphans(tmp: Path) -> tuple[bool, str]:
     run = tmp / "es"
     proc = sacrl("algo=es", "algo.population=8", "algo.workers=2", "total_frames=100000000",
-                 "eval_every=0", "threads=1", f"hydra.run.dir={run}", cwd=tmp, wait=False)  # fmt: skip  # noqa: E501
+                 "eval.every=0", "runtime.threads=1", f"hydra.run.dir={run}", cwd=tmp, wait=False)  # fmt: skip  # noqa: E501
     deadline = time.time() + 120
     kids: list[int] = []
     while len(kids) < 2 and time.time() < deadline:
@@ -326,18 +326,20 @@ def disk_full(tmp: Path) -> tuple[bool, str]:
 
 
 BAD = ["seed=-1", "algo.hidden_sizes=[0]", "algo.hidden_sizes=[-5]", "algo.hidden_sizes=[64,0]",
-       "algo.hidden_sizes=abc", "algo.hidden_sizes=[32.5]", "threads=-1", "threads=abc",
-       "eval_episodes=1.5", "algo.learn_alpha=maybe", "algo.target_entropy=abc",
+       "algo.hidden_sizes=abc", "algo.hidden_sizes=[32.5]", "runtime.threads=-1",
+       "runtime.threads=abc",
+       "eval.episodes=1.5", "algo.learn_alpha=maybe", "algo.target_entropy=abc",
        "env.kwargs.tolerance=-1", "offpolicy.frames_per_batch=5000", "offpolicy.utd_ratio=0",
        "algo.lr=-1",
-       "env.max_episode_steps=0", "env.max_episode_steps=-1", "threads=0", "progress=maybe",
-       "device=cpu:7", "+unknownkey=1", "+algo.lrr=1e-3", "total_frames=1.5",
-       "offpolicy.frames_per_batch=2.5", "device=tpu", "total_frames=1020", "algo.lr=inf",
+       "env.max_episode_steps=0", "env.max_episode_steps=-1", "runtime.threads=0", "progress=maybe",
+       "runtime.device=cpu:7", "+unknownkey=1", "+algo.lrr=1e-3", "total_frames=1.5",
+       "offpolicy.frames_per_batch=2.5", "runtime.device=tpu", "total_frames=1020", "algo.lr=inf",
        "env=stairs env.kwargs.n_steps=0", "algo=td3 algo.policy_delay=1.5",
-       "algo=es algo.population=7", "algo=redq seeds_per_process=2",
+       "algo=es algo.population=7", "algo=redq runtime.seeds_per_process=2",
        "env=ant_3leg env.kwargs.disabled_legs=[5]", "+env.kwargs.tolerence=0.1",
        "logger=wandb +logger.wandb.projct=x", "logger=wandb logger.wandb.mode=on",
-       "eval_every=100000", "offpolicy.batch_size=0", "algo.gamma=1.5"]  # fmt: skip
+       "eval.every=100000", "offpolicy.batch_size=0", "algo.gamma=1.5",
+       "eval_every=2500", "log_every=100", "eval_split=false"]  # fmt: skip
 # Each item: the overrides of one run; the last one's key must be named.
 
 

@@ -120,13 +120,13 @@ def sacrl_curve(algo: str, seed: int, frames: int) -> list[tuple[int, float]]:
         *VARIANTS.get(algo, [f"algo={algo}"]),
         "env=reacher",
         f"seed={seed}",
-        "threads=1",
+        "runtime.threads=1",
         "progress=false",
         f"total_frames={frames}",
         f"offpolicy.init_random_frames={WARMUP}",
         "offpolicy.batch_size=256",
-        f"eval_every={EVERY}",
-        f"eval_episodes={EPISODES}",
+        f"eval.every={EVERY}",
+        f"eval.episodes={EPISODES}",
         "ckpt_every=0",
     ]
     with initialize_config_dir(config_dir=config_dir(), version_base="1.3"):

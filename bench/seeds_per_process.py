@@ -1,6 +1,6 @@
-"""K SAC (or TD3) seeds in one process (``seeds_per_process=K``) against K separate processes.
+"""K SAC (or TD3) seeds in one process (``runtime.seeds_per_process=K``) against K processes.
 
-The same seed grid two ways on the same cores: one ``python -m sacrl seeds_per_process=K``
+The same seed grid two ways on the same cores: one ``python -m sacrl runtime.seeds_per_process=K``
 with all the machine's threads, and K ``python -m sacrl seed=i`` started together, each
 with the cores split between them (at least one thread), as a joblib grid would run them.
 Batch 256, 256-256 networks, one update per frame, evaluation off, a replay buffer the size
@@ -35,7 +35,7 @@ def overrides(algo: str, env: str, warmup: int, frames: int, threads: int) -> li
     return [
         f"algo={algo}",
         f"env={env}",
-        f"threads={threads}",
+        f"runtime.threads={threads}",
         "progress=false",
         f"offpolicy.init_random_frames={warmup}",
         f"total_frames={total}",
@@ -43,9 +43,9 @@ def overrides(algo: str, env: str, warmup: int, frames: int, threads: int) -> li
         "offpolicy.batch_size=256",
         "algo.hidden_sizes=[256,256]",
         "offpolicy.utd_ratio=1",
-        "eval_every=0",
+        "eval.every=0",
         "ckpt_every=0",
-        "log_every=50",  # a row per collected batch: warm-up and budget end are rows
+        "offpolicy.log_every=50",  # a row per collected batch: warm-up and budget end are rows
     ]
 
 
@@ -80,7 +80,7 @@ def launch(args_list: list[list[str]]) -> float:
 def one_process(env: str, k: int, args) -> dict:
     with tempfile.TemporaryDirectory() as d:
         base = overrides(args.algo, env, args.warmup, args.frames, args.cores)
-        run = [*base, f"seeds_per_process={k}", f"hydra.run.dir={d}"]
+        run = [*base, f"runtime.seeds_per_process={k}", f"hydra.run.dir={d}"]
         wall = launch([run])
         folders = [Path(d) / f"seed{s}" for s in range(k)] if k > 1 else [Path(d)]
         rates = [learning_rate(f, args.warmup) for f in folders]

@@ -1,4 +1,4 @@
-"""The torch thread default against ``threads=1``, on an idle machine and beside a busy one.
+"""The torch thread default against ``runtime.threads=1``, on an idle machine and beside a busy one.
 
 SAC's fused update on Ant's shapes (batch 256, 256-256), timed in fresh processes (the
 ``--one`` mode of ``update_rate.py``) under these settings:
@@ -7,13 +7,13 @@ SAC's fused update on Ant's shapes (batch 256, 256-256), timed in fresh processe
   loaded machine they burn the core the work needs);
 - ``passive wait``: the same with ``OMP_WAIT_POLICY=PASSIVE`` (waiting threads sleep);
 - ``spin 10k``: the same with ``GOMP_SPINCOUNT=10000`` (a short spin, then sleep);
-- ``new default``: ``threads: null`` as sacrl now takes it, a thread per core that is idle
+- ``new default``: ``runtime.threads: null`` as sacrl now takes it, a thread per core that is idle
   when the run starts (``rundir.default_threads``, measured from /proc/stat);
-- ``threads=1``.
+- ``runtime.threads=1``.
 
 and two conditions: idle, and beside one busy process (a pure-Python loop on one core).
 The targets: the new default idle at least as fast as the old default; beside the busy
-process no slower than 1.5x ``threads=1``.
+process no slower than 1.5x ``runtime.threads=1``.
 
     python bench/threads.py --repeats 3 --updates 300
 """
@@ -36,7 +36,7 @@ SETTINGS = {  # name: (torch threads, or None for the default's choice; environm
     "passive wait": (2, {"OMP_WAIT_POLICY": "PASSIVE"}),
     "spin 10k": (2, {"GOMP_SPINCOUNT": "10000"}),
     "new default": (None, {}),
-    "threads=1": (1, {}),
+    "runtime.threads=1": (1, {}),
 }
 
 
@@ -94,14 +94,14 @@ def write(table: dict, args) -> None:
     lines = [f"# {args.name}", "", f"`{command}` ({meta['date']}, {meta['cores']} cores)", "",
              "SAC fused update, Ant shapes, batch 256, updates/s (median of "
              f"{args.repeats} fresh processes, {args.updates} timed updates each). "
-             "new / old and new / threads=1 are the default's ratios.", "",
-             "| condition | " + " | ".join(names) + " | new / old | new / threads=1 |",
+             "new / old and new / runtime.threads=1 are the default's ratios.", "",
+             "| condition | " + " | ".join(names) + " | new / old | new / runtime.threads=1 |",
              "|---" * (len(names) + 3) + "|"]  # fmt: skip
     for condition, r in table.items():
         cells = " | ".join(f"{r[n]:.1f}" for n in names)
         new = r["new default"]
         lines.append(f"| {condition} | {cells} | {new / r['old default']:.2f} | "
-                     f"{new / r['threads=1']:.2f} |")  # fmt: skip
+                     f"{new / r['runtime.threads=1']:.2f} |")  # fmt: skip
     (RESULTS / f"{args.name}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

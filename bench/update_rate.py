@@ -2,11 +2,11 @@
 
 The algorithm is built from its Hydra config exactly as a run builds it, on the env's shapes;
 the batch is random data of those shapes (batch 256 by default). Each measurement runs in a
-fresh subprocess; the table quotes the median over repeats. With ``algo.compile=true`` the
-first-call (compile) time is reported apart from the steady rate.
+fresh subprocess; the table quotes the median over repeats, and the first call's time apart
+from the steady rate. Overrides after ``--`` go to the algorithm's config.
 
     python bench/update_rate.py --envs reacher ant --algos sac sac_v td3 --repeats 3
-    python bench/update_rate.py --algos sac --name update_rate_compile -- algo.compile=true
+    python bench/update_rate.py --algos sac td3 --name update_rate_bf16 -- algo.precision=bf16
 """
 
 from __future__ import annotations
@@ -81,7 +81,7 @@ def one(algo: str, env_name: str, threads: int, batch: int, updates: int, extra)
     torch.set_num_threads(threads)
     agent, data = agent_and_batch(algo, env_name, batch, extra)
     t0 = time.perf_counter()
-    update(agent, data)  # the first call pays any compile
+    update(agent, data)  # the first call pays the lazy set-up
     first = time.perf_counter() - t0
     for _ in range(20):
         update(agent, data)
@@ -103,19 +103,14 @@ def measure(algo: str, env: str, args) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def rate_arguments(p: argparse.ArgumentParser, repeats: int) -> None:
-    """The settings of an update-rate measurement (here and in update_rate_ab.py)."""
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--envs", nargs="+", default=["reacher", "ant"])
     p.add_argument("--algos", nargs="+", default=["sac", "sac_v", "td3"])
-    p.add_argument("--repeats", type=int, default=repeats)
+    p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--updates", type=int, default=500)
-
-
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    rate_arguments(p, repeats=3)
     p.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--name", default="update_rate")
     p.add_argument("extra", nargs="*", help="sacrl overrides, after --")
