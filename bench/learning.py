@@ -232,7 +232,7 @@ def summary() -> str:
         "",
         "Cells: mean +- population std over seeds of the deterministic evaluation return "
         "(10 episodes). Wall times are not a speed benchmark: the runs shared the 2 cores "
-        "with each other and often with test suites (see bench/results/throughput.md).",
+        "with each other and often with test suites (speed: bench/end_to_end_ab.py).",
         "",
         *table(runs),
     ]
