@@ -20,12 +20,12 @@ TINY = [
     "offpolicy.frames_per_batch=50",
     "offpolicy.batch_size=32",
     "offpolicy.buffer_size=1000",
-    "log_every=100",
-    "eval_every=150",
-    "eval_episodes=2",
+    "offpolicy.log_every=100",
+    "eval.every=150",
+    "eval.episodes=2",
     "ckpt_every=150",
     "algo.hidden_sizes=[32,32]",
-    "threads=1",
+    "runtime.threads=1",
     "progress=false",
 ]
 

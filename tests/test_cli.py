@@ -118,7 +118,7 @@ def test_the_log_is_plain_text_and_names_the_seed_and_folder_first(tmp_path):
 
 
 ES_CLI = ["algo=es", "env=reacher", "algo.population=6", "algo.hidden_sizes=[8,8]",
-          "algo.eval_every_generations=2", "algo.workers=1", "eval_episodes=1",
+          "eval.every=600", "algo.workers=1", "eval.episodes=1",
           "ckpt_every=0"]  # fmt: skip
 
 

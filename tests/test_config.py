@@ -70,4 +70,4 @@ def test_stairs_sac_v_is_report_004s_sac():
     a = cfg.algo
     assert (a.lr, a.hidden_sizes, a.gamma, a.tau) == (3e-4, [256, 256], 0.99, 0.01)
     assert (a.alpha, a.reward_scale) == (1.0, 1.0)  # the named code's value target: Q - log pi
-    assert cfg.eval_episodes == es.eval_episodes
+    assert cfg.eval.episodes == es.eval.episodes

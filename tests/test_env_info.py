@@ -60,9 +60,9 @@ def test_stairs_sac_logs_highest_step_and_success(tmp_path):
     cfg = make_cfg(
         "+experiment=stairs_sac",
         "env.max_episode_steps=50",
-        "eval_episodes=2",
+        "eval.episodes=2",
         "total_frames=200",
-        "eval_every=100",
+        "eval.every=100",
     )
     train(cfg, tmp_path)
     table = metrics_rows(tmp_path)

@@ -25,9 +25,9 @@ ES_TINY = [
     "algo=es",
     "algo.population=6",
     "algo.hidden_sizes=[8,8]",
-    "algo.eval_every_generations=2",
+    "eval.every=600",  # after the second generation (6 members x 50 frames each)
     "algo.workers=1",
-    "eval_episodes=1",
+    "eval.episodes=1",
     "total_frames=600",
     "ckpt_every=0",
 ]

@@ -1,5 +1,5 @@
 """``python -m sacrl.evaluate``: a checkpoint's policy evaluated as in training, and videos;
-``eval_video=true`` videos during training."""
+``eval.video=true`` videos during training."""
 
 from __future__ import annotations
 
@@ -16,12 +16,12 @@ from tests.conftest import make_cfg, metrics_rows
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     path = tmp_path_factory.mktemp("run")
-    train(make_cfg("eval_video=true", "video_size=[96,64]"), path)
+    train(make_cfg("eval.video=true", "eval.video_size=[96,64]"), path)
     return path
 
 
 def test_last_checkpoint_reproduces_the_runs_final_evaluation(run_dir):
-    assert main([str(run_dir), "episodes=2"]) == 0  # TINY: eval_episodes=2 at frame 300
+    assert main([str(run_dir), "episodes=2"]) == 0  # TINY: eval.episodes=2 at frame 300
     summary = json.loads((run_dir / "eval" / "last" / "evaluation.json").read_text())
     final = [r for r in metrics_rows(run_dir) if r["eval/return_mean"]][-1]
     assert summary["checkpoint_frames"] == int(final["frames"]) == 300

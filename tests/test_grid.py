@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
 
 from sacrl.app import config_dir
 from sacrl.report import make_report
@@ -91,7 +92,7 @@ def test_joblib_grid_runs_in_parallel_with_the_cores_split(tmp_path):
     out = sacrl(
         "-m",
         *GRID,
-        *[o for o in TINY if not o.startswith("threads")],
+        *[o for o in TINY if not o.startswith("runtime.threads")],
         "hydra/launcher=joblib",
         "hydra.launcher.n_jobs=2",
         f"hydra.sweep.dir={tmp_path / 'g'}",
@@ -102,7 +103,8 @@ def test_joblib_grid_runs_in_parallel_with_the_cores_split(tmp_path):
     assert len(runs) == 4
     for run in runs:
         assert json.loads((run / "status.json").read_text())["status"] == "done"
-        assert int(config_value(run, "threads")) == max(1, usable_cores() // 2)
+        threads = OmegaConf.load(run / "config.yaml").runtime.threads
+        assert threads == max(1, usable_cores() // 2)
 
 
 def test_a_failed_member_is_recorded_and_the_others_finish(tmp_path):

@@ -15,7 +15,7 @@ from sacrl.run import train
 from tests.conftest import make_cfg, metrics_rows
 from tests.helpers import leaves
 
-SHORT = ["env.max_episode_steps=100", "eval_episodes=1", "total_frames=200"]
+SHORT = ["env.max_episode_steps=100", "eval.episodes=1", "total_frames=200"]
 
 
 def flat(tree) -> torch.Tensor:
@@ -82,7 +82,7 @@ def test_resume_wins_over_init_from(four_legs, tmp_path):
     """A resumed folder continues from its own checkpoint; init_from is not read again."""
     source = four_legs[0]
     common = ["+experiment=ant_3leg_from_start", *SHORT]
-    train(make_cfg(*common, f"init_from={source}", "total_frames=100", "eval_every=50"), tmp_path)
+    train(make_cfg(*common, f"init_from={source}", "total_frames=100", "eval.every=50"), tmp_path)
     own = flat(ckpt.load(tmp_path / "ckpt" / ckpt.LAST)["algo"])
     with opened_run(make_cfg(*common, f"init_from={tmp_path / 'gone'}"), tmp_path) as loop:
         assert loop.counters.frames == 100

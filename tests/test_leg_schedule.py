@@ -20,7 +20,7 @@ from tests.helpers import without_final_eval
 
 LEG1 = [2, 3]  # leg 1's actuators (hip_1, ankle_1) in Ant's actuator order
 TIMING = {"wall_s"}
-SHORT = ["env.max_episode_steps=100", "eval_episodes=1"]  # evaluation is most of a tiny run
+SHORT = ["env.max_episode_steps=100", "eval.episodes=1"]  # evaluation is most of a tiny run
 
 
 def gears(env) -> list[np.ndarray]:
@@ -54,7 +54,7 @@ def switch_rows(table: list[dict]) -> tuple[dict, dict]:
 )
 def test_switch_at_frame_reaches_training_and_evaluation_envs(workers, at, tmp_path):
     cfg = make_cfg(
-        "env=ant_3leg", f"env.disable_at.frames={at}", f"offpolicy.env_workers={workers}", *SHORT
+        "env=ant_3leg", f"env.disable_at.frames={at}", f"runtime.env_workers={workers}", *SHORT
     )
     with opened_run(cfg, tmp_path) as loop:
         assert_leg1(loop.lanes[0].train_env, disabled=False)
@@ -79,7 +79,7 @@ def test_switch_by_episodes(tmp_path):
         "env.disable_at.episodes=2",
         "env.max_episode_steps=60",
         "total_frames=250",
-        "eval_episodes=1",
+        "eval.episodes=1",
     )
     train(cfg, tmp_path)
     table = metrics_rows(tmp_path)
@@ -123,8 +123,8 @@ def test_report_001_experiments_run_tiny(experiment, legs, tmp_path):
 @pytest.mark.parametrize(
     "override,key",
     [
-        ("offpolicy.env_workers=3", "offpolicy.frames_per_batch"),
-        ("offpolicy.env_workers=0", "offpolicy.env_workers"),
+        ("runtime.env_workers=3", "offpolicy.frames_per_batch"),
+        ("runtime.env_workers=0", "runtime.env_workers"),
         ("+env.disable_at={frames: 10, episodes: 2}", "env.disable_at"),
         ("env.disable_at.frames=-5", "env.disable_at.frames"),
         ("env.kwargs.disabled_legs=[7]", "env.kwargs.disabled_legs"),

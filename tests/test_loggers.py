@@ -179,7 +179,7 @@ def test_a_leg_switch_run_logs_every_metrics_row_to_wandb(tmp_path):
         "env=ant_3leg",
         "env.disable_at.frames=100",
         "env.max_episode_steps=50",
-        "eval_episodes=1",
+        "eval.episodes=1",
         "total_frames=200",
         "logger=wandb",
     )

@@ -47,7 +47,7 @@ def write_run(
         "total_frames": total or frames[-1],
         "algo": {"_target_": f"sacrl.algos.{algo}.make_{algo}", "lr": 3e-4},
         "env": {"name": "ant", "id": "sacrl/AntLegs-v0"},
-        "threads": 1,
+        "runtime": {"threads": 1},
     }
     OmegaConf.save(OmegaConf.create(cfg), path / "config.yaml")
     columns = ["frames", "episodes", "wall_s", "eval/return_mean", "working_legs", extra_key]

@@ -18,6 +18,7 @@ import mujoco
 import pytest
 from omegaconf import OmegaConf
 
+from sacrl import __version__ as sacrl_version
 from sacrl import checkpoint as ckpt
 from sacrl import signals
 from sacrl import status as run_status
@@ -97,13 +98,51 @@ def test_a_mistyped_resume_leaves_a_finished_run_done(tmp_path):
 
 def test_a_resume_records_what_it_changed(tmp_path):
     train(make_cfg(), tmp_path)
-    train(make_cfg("total_frames=600", "eval_every=300", f"resume={tmp_path}"), tmp_path)
+    train(make_cfg("total_frames=600", "eval.every=300", f"resume={tmp_path}"), tmp_path)
     saved = OmegaConf.load(tmp_path / "config.yaml")
-    assert saved.total_frames == 600 and saved.eval_every == 300 and saved.resume is None
+    assert saved.total_frames == 600 and saved.eval.every == 300 and saved.resume is None
     (entry,) = [json.loads(line) for line in (tmp_path / RESUMES).read_text().splitlines()]
     assert entry["frames"] == 300
-    assert entry["changed"] == {"eval_every": [150, 300], "total_frames": [300, 600]}
+    assert entry["changed"] == {"eval.every": [150, 300], "total_frames": [300, 600]}
     assert ckpt.load(tmp_path / "ckpt" / ckpt.LAST)["counters"]["frames"] == 600
+
+
+def test_a_run_folder_records_the_sacrl_that_wrote_it(tmp_path):
+    """version.json: sacrl's version and, run from this checkout, its commit; a resume keeps
+    the folder's stamp and records its own version in resumes.jsonl."""
+    train(make_cfg(), tmp_path)
+    stamp = json.loads((tmp_path / "version.json").read_text())
+    assert stamp["sacrl"] == sacrl_version
+    head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                          cwd=Path(__file__).parent)  # fmt: skip
+    if head.returncode == 0:  # the tests run from a checkout
+        assert stamp["commit"] == head.stdout.strip() and isinstance(stamp["dirty"], bool)
+    train(make_cfg("total_frames=600", f"resume={tmp_path}"), tmp_path)
+    assert json.loads((tmp_path / "version.json").read_text()) == stamp
+    (entry,) = [json.loads(line) for line in (tmp_path / RESUMES).read_text().splitlines()]
+    assert entry["sacrl"] == sacrl_version
+    assert ckpt.load(tmp_path / "ckpt" / ckpt.LAST)["counters"]["frames"] == 600
+
+
+@pytest.mark.parametrize("stamp", [{"sacrl": "0.2.0"}, None])
+def test_a_folder_of_another_minor_version_is_refused_on_resume(tmp_path, stamp):
+    """Stamped by sacrl 0.2 (or by none, before the stamp): one line naming both versions,
+    before any work; the folder is left as it was."""
+    train(make_cfg(), tmp_path)
+    if stamp is None:
+        (tmp_path / "version.json").unlink()
+    else:
+        (tmp_path / "version.json").write_text(json.dumps(stamp))
+    before = (tmp_path / "metrics.csv").read_text()
+    out = sacrl(f"resume={tmp_path}", "total_frames=600", cwd=tmp_path)
+    assert out.returncode == 2, out.stderr[-2000:]
+    line = out.stderr.strip()
+    assert "\n" not in line and line.startswith(f"sacrl: error: resume={tmp_path} is invalid")
+    assert f"this is sacrl {sacrl_version}" in line
+    assert ("sacrl 0.2.0" in line) if stamp else ("before sacrl 0.3" in line)
+    assert (tmp_path / "metrics.csv").read_text() == before
+    with pytest.raises(ConfigError, match="is invalid: it"):
+        train(make_cfg("total_frames=600", f"resume={tmp_path}"), tmp_path)
 
 
 def test_divergence_stops_the_run_as_diverged_and_writes_nan(tmp_path):
@@ -121,7 +160,8 @@ def test_divergence_stops_the_run_as_diverged_and_writes_nan(tmp_path):
 
 def test_divergence_exits_with_its_own_code(tmp_path):
     out = sacrl("total_frames=300", "offpolicy.init_random_frames=100", "algo.lr=1e30",
-                "algo.hidden_sizes=[32,32]", "offpolicy.batch_size=32", "eval_every=0", "threads=1",
+                "algo.hidden_sizes=[32,32]", "offpolicy.batch_size=32", "eval.every=0",
+                "runtime.threads=1",
                 f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)  # fmt: skip
     assert out.returncode == 4, out.stderr
     assert "diverged" in out.stdout
@@ -143,7 +183,7 @@ def test_a_budget_that_is_not_whole_batches_is_refused(tmp_path):
 
 
 def test_the_final_policy_is_evaluated_at_the_budget(tmp_path):
-    train(make_cfg("total_frames=400", "eval_every=150"), tmp_path)
+    train(make_cfg("total_frames=400", "eval.every=150"), tmp_path)
     evals = [int(r["frames"]) for r in metrics_rows(tmp_path) if r["eval/return_mean"]]
     assert evals == [150, 300, 400]
 
@@ -256,7 +296,7 @@ def _alive(pid: int) -> bool:
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc and pgrep")
 def test_es_workers_die_with_a_killed_parent(tmp_path):
     args = ["algo=es", "env=reacher", "algo.population=8", "algo.workers=2",
-            "total_frames=100000000", "eval_every=0", "threads=1", "progress=false",
+            "total_frames=100000000", "eval.every=0", "runtime.threads=1", "progress=false",
             f"hydra.run.dir={tmp_path / 'run'}"]  # fmt: skip
     proc = subprocess.Popen([sys.executable, "-m", "sacrl", *args], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip

@@ -32,10 +32,10 @@ BAD = [
         ["algo.hidden_sizes=[32.5]"],
         "algo.hidden_sizes=[32.5] is invalid: entry 0: it must be an integer",
     ),
-    (["threads=-1"], "threads=-1 is invalid: it must be >= 1"),
-    (["threads=abc"], "threads='abc' is invalid: it must be an integer"),
-    (["threads=0"], "threads=0 is invalid: it must be >= 1"),
-    (["eval_episodes=1.5"], "eval_episodes=1.5 is invalid: it must be an integer"),
+    (["runtime.threads=-1"], "runtime.threads=-1 is invalid: it must be >= 1"),
+    (["runtime.threads=abc"], "runtime.threads='abc' is invalid: it must be an integer"),
+    (["runtime.threads=0"], "runtime.threads=0 is invalid: it must be >= 1"),
+    (["eval.episodes=1.5"], "eval.episodes=1.5 is invalid: it must be an integer"),
     (["algo.learn_alpha=maybe"], "algo.learn_alpha='maybe' is invalid: it must be true or false"),
     (
         ["algo.target_entropy=abc"],
@@ -56,9 +56,12 @@ BAD = [
     (["env.max_episode_steps=0"], "env.max_episode_steps=0 is invalid: it must be >= 1"),
     (["env.max_episode_steps=-1"], "env.max_episode_steps=-1 is invalid: it must be >= 1"),
     (["progress=maybe"], "progress='maybe' is invalid: it must be 'auto' or true or false"),
-    (["eval_split=maybe"], "eval_split='maybe' is invalid: it must be 'auto' or true or false"),
-    (["device=cpu:7"], "device='cpu:7' is invalid: use cpu, cuda, cuda:N or mps"),
-    (["device=tpu"], "device='tpu' is invalid: use cpu, cuda, cuda:N or mps"),
+    (
+        ["runtime.eval_helper=maybe"],
+        "runtime.eval_helper='maybe' is invalid: it must be 'auto' or true or false",
+    ),
+    (["runtime.device=cpu:7"], "runtime.device='cpu:7' is invalid: use cpu, cuda, cuda:N or mps"),
+    (["runtime.device=tpu"], "runtime.device='tpu' is invalid: use cpu, cuda, cuda:N or mps"),
     (["+unknownkey=1"], "unknownkey=1 is invalid: unknownkey is not a key of sacrl's config"),
     (["total_frames=1.5"], "total_frames=1.5 is invalid: it must be an integer"),
     (
@@ -70,7 +73,10 @@ BAD = [
         "env.kwargs.disabled_legs=[5] is invalid: entry 0",
     ),
     (["logger=wandb", "logger.wandb.mode=on"], "logger.wandb.mode='on' is invalid: use one of"),
-    (["algo=redq", "seeds_per_process=2"], "seeds_per_process=2 is invalid: this run's algo"),
+    (
+        ["algo=redq", "runtime.seeds_per_process=2"],
+        "runtime.seeds_per_process=2 is invalid: this run's algo",
+    ),
 ]
 
 
@@ -89,8 +95,8 @@ def test_a_bad_value_is_one_line_naming_key_value_and_rule(overrides, line):
         ("+algo.lrr=1e-3", "did you mean algo.lr?"),
         ("+env.kwargs.tolerence=0.1", "did you mean env.kwargs.tolerance?"),
         ("+total_frame=100", "did you mean total_frames?"),
-        ("+eval_episode=3", "did you mean eval_episodes?"),
-        ("+batch_size=64", "did you mean offpolicy.batch_size?"),  # a key given a level up
+        ("+eval.episode=3", "did you mean eval.episodes?"),
+        ("+episodes=3", "did you mean eval.episodes?"),  # a key given a level up
     ],
 )
 def test_an_unknown_key_gets_did_you_mean(override, suggestion):
@@ -100,7 +106,7 @@ def test_an_unknown_key_gets_did_you_mean(override, suggestion):
 
 
 def test_zero_periods_mean_never_and_are_allowed():
-    validate(make_cfg("eval_every=0", "log_every=0", "ckpt_every=0", tiny=False))
+    validate(make_cfg("eval.every=0", "offpolicy.log_every=0", "ckpt_every=0", tiny=False))
 
 
 def _arguments(fn, drop=("self", "env", "seeds", "device")) -> set[str]:
@@ -190,12 +196,37 @@ def test_the_cli_does_not_touch_a_folder_that_holds_a_run(tmp_path):
     assert (run / ".hydra" / "config.yaml").read_text() == "seed: 0\n"  # Hydra did not rewrite it
 
 
-def test_an_off_policy_key_at_its_old_place_names_its_new_one(tmp_path):
-    """The off-policy loop's keys moved under offpolicy.: the old spelling stops with one
+@pytest.mark.parametrize(
+    "old,new",
+    [
+        ("init_random_frames=500", "offpolicy.init_random_frames=500"),
+        ("eval_every=5000", "eval.every=5000"),
+        ("threads=1", "runtime.threads=1"),
+        ("offpolicy.env_workers=2", "runtime.env_workers=2"),
+        ("eval_split=false", "runtime.eval_helper=false"),
+    ],
+)
+def test_a_key_at_its_old_place_names_its_new_one(tmp_path, old, new):
+    """Keys that moved (under offpolicy., eval., runtime.): the old spelling stops with one
     line that gives the new one (Hydra's own error would say only "not in struct")."""
-    out = sacrl("init_random_frames=500", "seed=1", cwd=tmp_path)
+    out = sacrl(old, "seed=1", cwd=tmp_path)
     assert out.returncode == 2 and list(tmp_path.iterdir()) == []
-    assert out.stderr.strip() == (
-        "sacrl: error: init_random_frames=500 is invalid: the off-policy loop's keys moved "
-        "under offpolicy.; use offpolicy.init_random_frames=500"
-    )
+    key = old.split("=")[0]
+    assert out.stderr.strip() == f"sacrl: error: {old} is invalid: {key} moved; use {new}"
+
+
+@pytest.mark.parametrize("old", ["eval_overlap=true", "offpolicy.collect_overlap=true",
+                                 "algo.compile=true"])  # fmt: skip
+def test_a_removed_option_is_refused_in_one_line(tmp_path, old):
+    out = sacrl(old, cwd=tmp_path)
+    assert out.returncode == 2 and list(tmp_path.iterdir()) == []
+    line = out.stderr.strip()
+    assert line.startswith(f"sacrl: error: {old} is invalid: {old.split('=')[0]} was removed")
+    assert "\n" not in line
+
+
+def test_a_moved_key_in_a_config_file_names_its_new_one():
+    """The same line from the schema, for a key that reaches it (a user's own YAML)."""
+    with pytest.raises(ConfigError) as err:
+        validate(make_cfg("+eval_episodes=3", tiny=False))
+    assert str(err.value) == "eval_episodes=3 is invalid: eval_episodes moved; use eval.episodes=3"

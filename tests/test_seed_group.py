@@ -31,7 +31,7 @@ from tests.helpers import (
     rows,
 )
 
-GROUP = ["seeds_per_process=2", "total_frames=400", "eval_every=200", "ckpt_every=200"]
+GROUP = ["runtime.seeds_per_process=2", "total_frames=400", "eval.every=200", "ckpt_every=200"]
 
 
 ALGOS = pytest.mark.parametrize("algo", ["algo=sac", "algo=td3", "algo=sac_v"])
@@ -76,7 +76,7 @@ def test_each_seed_writes_a_run_folder_like_a_lone_run(tmp_path, algo):
     for seed in (3, 4):
         folder = root / f"seed{seed}"
         saved = OmegaConf.load(folder / "config.yaml")
-        assert saved.seed == seed and saved.seeds_per_process == 1
+        assert saved.seed == seed and saved.runtime.seeds_per_process == 1
         assert json.loads((folder / "status.json").read_text())["status"] == "done"
         assert list(rows(folder)[0]) == list(rows(lone)[0])  # the same columns
         assert ckpt.load(folder / "ckpt" / ckpt.LAST)["counters"]["frames"] == 400
@@ -95,7 +95,7 @@ def test_each_seed_writes_a_run_folder_like_a_lone_run(tmp_path, algo):
 def test_group_resume_continues_exactly(tmp_path, algo):
     """A group stopped at 210 frames (mid-episode: Reacher episodes are 50 frames long)
     and resumed to 420 equals one group run straight to 420, for every seed."""
-    common = [algo, *GROUP[:1], "offpolicy.frames_per_batch=30", "eval_every=210", "ckpt_every=210"]
+    common = [algo, *GROUP[:1], "offpolicy.frames_per_batch=30", "eval.every=210", "ckpt_every=210"]
     whole, split = tmp_path / "whole", tmp_path / "split"
     train(make_cfg(*common, "total_frames=420"), whole)
     train(make_cfg(*common, "total_frames=210"), split)
@@ -161,15 +161,15 @@ def _batch(n: int, seed: int) -> TensorDict:
 @pytest.mark.parametrize(
     "overrides,words",
     [
-        (["seeds_per_process=0"], "seeds_per_process=0"),
-        (["seeds_per_process=2", "algo=torchrl_td3"], "TorchRLLoss) trains one seed"),
-        (["seeds_per_process=2", "algo=redq"], "TorchRLLoss) trains one seed"),
+        (["runtime.seeds_per_process=0"], "runtime.seeds_per_process=0"),
+        (["runtime.seeds_per_process=2", "algo=torchrl_td3"], "TorchRLLoss) trains one seed"),
+        (["runtime.seeds_per_process=2", "algo=redq"], "TorchRLLoss) trains one seed"),
         (
             [
-                "seeds_per_process=2",
+                "runtime.seeds_per_process=2",
                 "algo=es",
                 "algo.population=4",
-                "algo.eval_every_generations=0",
+                "eval.every=0",
             ],
             "make_es) trains one seed",
         ),  # fmt: skip
@@ -186,7 +186,7 @@ def test_every_seed_of_a_group_can_start_from_init_from(tmp_path):
     """init_from with a group: each seed starts from the other run's networks (a lone
     run's checkpoint), and then trains on its own."""
     lone = tmp_path / "lone"
-    train(make_cfg("total_frames=200", "ckpt_every=200", "eval_every=0"), lone)
+    train(make_cfg("total_frames=200", "ckpt_every=200", "eval.every=0"), lone)
     start = ckpt.load(lone / "ckpt" / ckpt.LAST)["algo"]
     cfg = make_cfg(
         *GROUP, f"init_from={lone}", "total_frames=100", "offpolicy.init_random_frames=100"
@@ -200,10 +200,10 @@ def test_every_seed_of_a_group_can_start_from_init_from(tmp_path):
 
 
 def test_seed_config_is_a_lone_runs_with_its_own_wandb_name():
-    cfg = make_cfg("seeds_per_process=3", "seed=5", "logger=wandb", "+logger.wandb.name=job",
-                   "progress=true")  # fmt: skip
+    cfg = make_cfg("runtime.seeds_per_process=3", "seed=5", "logger=wandb",
+                   "+logger.wandb.name=job", "progress=true")  # fmt: skip
     one = seed_config(cfg, 6, first=False)
-    assert one.seed == 6 and one.seeds_per_process == 1 and one.progress is False
+    assert one.seed == 6 and one.runtime.seeds_per_process == 1 and one.progress is False
     assert one.logger.wandb.name == "job,seed=6"
     assert seed_config(cfg, 5, first=True).progress is True  # one bar: the first seed's
 
@@ -212,7 +212,7 @@ def test_a_group_holds_each_seed_folder(tmp_path):
     """A lone resume of a group's seed running elsewhere: the group's resume stops with one
     line naming the seed's folder, and changes nothing in either."""
     run = tmp_path / "g"
-    train(make_cfg(*GROUP, "total_frames=200", "eval_every=200"), run)
+    train(make_cfg(*GROUP, "total_frames=200", "eval.every=200"), run)
     before = {p: (run / p / "status.json").read_text() for p in (".", "seed0", "seed1")}
     with held(run / "seed1"):  # as `python -m sacrl resume=<g>/seed1` would
         with pytest.raises(FolderInUse, match="seed1 is in use"):
@@ -224,12 +224,12 @@ def test_a_group_holds_each_seed_folder(tmp_path):
 
 def test_a_group_resume_rewrites_each_seed_config(tmp_path):
     run = tmp_path / "g"
-    train(make_cfg(*GROUP, "total_frames=200", "eval_every=200"), run)
-    train(make_cfg(*GROUP, "total_frames=400", "eval_every=200", f"resume={run}"), run)
+    train(make_cfg(*GROUP, "total_frames=200", "eval.every=200"), run)
+    train(make_cfg(*GROUP, "total_frames=400", "eval.every=200", f"resume={run}"), run)
     for seed in (0, 1):
         folder = run / f"seed{seed}"
         saved = OmegaConf.load(folder / "config.yaml")
-        assert (saved.total_frames, saved.seed, saved.seeds_per_process) == (400, seed, 1)
+        assert (saved.total_frames, saved.seed, saved.runtime.seeds_per_process) == (400, seed, 1)
         (entry,) = [json.loads(line) for line in (folder / RESUMES).read_text().splitlines()]
         assert entry["changed"] == {"total_frames": [200, 400]}
         assert json.loads((folder / "status.json").read_text())["status"] == "done"

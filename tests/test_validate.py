@@ -22,10 +22,10 @@ BAD = [
     ),  # buffer_size is 1000 in the tiny config
     ("total_frames=-5", "total_frames=-5"),
     ("offpolicy.init_random_frames=-1", "offpolicy.init_random_frames=-1"),
-    ("eval_every=-10", "eval_every=-10"),
+    ("eval.every=-10", "eval.every=-10"),
     ("offpolicy.init_random_frames=5000", "offpolicy.init_random_frames=5000"),  # budget is 300
-    ("device=tpu", "device='tpu'"),
-    ("video_size=[0,240]", "video_size=[0, 240]"),
+    ("runtime.device=tpu", "device='tpu'"),
+    ("eval.video_size=[0,240]", "eval.video_size=[0, 240]"),
 ]
 
 
@@ -38,8 +38,8 @@ def test_bad_value_is_named(override, named):
 
 @pytest.mark.skipif(torch.cuda.device_count() > 7, reason="this machine has a cuda:7")
 def test_a_device_this_machine_lacks_is_named_before_any_work(tmp_path):
-    with pytest.raises(ConfigError, match=r"^device='cuda:7' is invalid: "):
-        train(make_cfg("device=cuda:7"), tmp_path / "run")
+    with pytest.raises(ConfigError, match=r"^runtime.device='cuda:7' is invalid: "):
+        train(make_cfg("runtime.device=cuda:7"), tmp_path / "run")
     assert not (tmp_path / "run").exists()
 
 
@@ -72,43 +72,39 @@ def test_bad_algo_value_is_named(algo, override, named):
 def test_an_eval_period_past_the_budget_is_refused():
     """eval_every > total_frames (> 0) evaluates never; the message names the budget."""
     with pytest.raises(ConfigError) as err:
-        validate(make_cfg("eval_every=500"))  # the tiny budget is 300 frames
-    assert "eval_every=500" in str(err.value) and "total_frames=300" in str(err.value)
-    validate(make_cfg("eval_every=0"))  # never evaluating stays allowed
-    validate(make_cfg("eval_every=300"))  # one evaluation, at the last frame
+        validate(make_cfg("eval.every=500"))  # the tiny budget is 300 frames
+    assert "eval.every=500" in str(err.value) and "total_frames=300" in str(err.value)
+    validate(make_cfg("eval.every=0"))  # never evaluating stays allowed
+    validate(make_cfg("eval.every=300"))  # one evaluation, at the last frame
 
 
 ES = ["algo=es", "algo.population=6", "algo.workers=1", "env.max_episode_steps=50"]
 
 
-def test_an_es_eval_period_past_the_estimated_generations_is_refused():
-    """6 members x 50 steps = at most 300 frames a generation: 900 frames are 3 or more."""
+def test_an_es_eval_period_past_the_budget_is_refused():
+    """ES reads eval.every too (in frames): past the budget it would never evaluate."""
     with pytest.raises(ConfigError) as err:
-        validate(make_cfg(*ES, "total_frames=900", "algo.eval_every_generations=4"))
-    message = str(err.value)
-    assert message.startswith("algo.eval_every_generations=4 is invalid")
-    assert "3 generations" in message and "estimate" in message and "300" in message
-    validate(make_cfg(*ES, "total_frames=900", "algo.eval_every_generations=3"))
-    validate(make_cfg(*ES, "total_frames=900", "algo.eval_every_generations=0"))
+        validate(make_cfg(*ES, "total_frames=900", "eval.every=1000"))
+    assert str(err.value).startswith("eval.every=1000 is invalid: longer than the budget")
+    validate(make_cfg(*ES, "total_frames=900", "eval.every=900"))
+    validate(make_cfg(*ES, "total_frames=900", "eval.every=0"))
 
 
-def test_the_stairs_es_preset_evaluates_for_at_least_100_generations():
+def test_the_stairs_es_preset_runs_100_generations_and_evaluates_every_10_or_fewer():
     """Report 004's ES at its preset budget: 100+ generations even if every episode runs the
-    full 1000 steps, so its every-10-generations evaluation runs (it did not at 1e6 frames)."""
+    full 1000 steps, and an evaluation at least every 10 generations of that length."""
     cfg = make_cfg("+experiment=stairs_es", tiny=False)
     validate(cfg)
     frames_per_generation = cfg.algo.population * 1000  # the stairs env's time limit
     assert cfg.total_frames // frames_per_generation >= 100
-    assert cfg.total_frames // frames_per_generation >= cfg.algo.eval_every_generations > 0
-    with pytest.raises(ConfigError, match="algo.eval_every_generations=10"):
-        validate(make_cfg("+experiment=stairs_es", "total_frames=1000000", tiny=False))
+    assert 0 < cfg.eval.every <= 10 * frames_per_generation
 
 
 def test_an_es_budget_below_one_generation_is_refused_saying_what_one_takes(tmp_path):
     """6 members x 50 steps: a generation takes up to 300 frames; 1000 frames of ES at
     population 256 on Ant ran 239,614 frames once, and never evaluated."""
     with pytest.raises(ConfigError) as err:
-        train(make_cfg(*ES, "total_frames=200", "algo.eval_every_generations=0"), tmp_path / "r")
+        train(make_cfg(*ES, "total_frames=200", "eval.every=0"), tmp_path / "r")
     message = str(err.value)
     assert message.startswith("total_frames=200 is invalid: smaller than one generation")
     assert "300 frames" in message

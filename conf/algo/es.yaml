@@ -5,8 +5,9 @@
 # settings: sigma 0.02, Adam step 0.01, L2 0.005, 256-256 tanh. Report 004 used population
 # 256, sigma 0.1, 40-40 (ReLU hidden, tanh output), lr 0.06, z-score fitness, no mirroring,
 # sigma x0.99 every 20 generations: +experiment=stairs_sac_vs_es sets those.
-# Budget: the top-level total_frames (env frames of the population's rollouts); eval_episodes
-# and ckpt_every (frames) are shared with the off-policy loop; its offpolicy.* keys do not apply.
+# Budget: the top-level total_frames (env frames of the population's rollouts); eval.* (the
+# mean policy is evaluated after the generation that crosses a multiple of eval.every frames)
+# and ckpt_every are shared with the off-policy loop; its offpolicy.* keys do not apply.
 _target_: sacrl.algos.es.make_es
 _partial_: true
 loop: evolution          # run.train hands algo=es to the population loop
@@ -26,7 +27,6 @@ lr: 0.01
 momentum: 0.0            # sgd only
 weight_decay: 0.005      # L2 coefficient: the estimate gets - weight_decay * theta
 obs_norm: true           # normalise observations by running rollout statistics
-eval_every_generations: 10   # evaluate the mean policy every K generations (0 = never)
 backend: local           # local: worker processes on this machine | ray: Ray actors
 workers: null            # worker processes / Ray actors; null = one per core (<= population)
 lockstep_members: 64     # members a worker steps together (one batched forward); null = its whole slice.

@@ -12,7 +12,7 @@ max_episode_steps: null
 # When the legs are disabled: null = from the start; the loop reads it. With frames or
 # episodes set (one of them), the env starts with four legs and the loop calls
 # set_disabled_legs(kwargs.disabled_legs) in the training env (every worker with
-# offpolicy.env_workers > 1) and the evaluation env once that many training frames / episodes have
+# runtime.env_workers > 1) and the evaluation env once that many training frames / episodes have
 # been collected (at the end of that collector batch), with an evaluation right before and
 # right after (two rows at the same frame count; the working_legs column tells them apart).
 disable_at:

@@ -34,6 +34,7 @@ offpolicy:
   init_random_frames: 10000   # the SAC papers' 10k random steps before learning
   buffer_size: 100000
   batch_size: 256
-eval_every: 10000           # every 10 episodes of 1000 frames
-eval_episodes: 10
+eval:
+  every: 10000           # every 10 episodes of 1000 frames
+  episodes: 10
 ckpt_every: 50000

@@ -3,7 +3,7 @@
 #   python -m sacrl +experiment=drake_reach_report_sac
 # Report 002's SAC diverged with fixed temperatures of 0.01-0.2. Here the temperature is
 # learned from 0.05: SAC's usual start of 1.0 outweighs this task's rewards (about -0.5 a
-# step) and the arm explored at random for the whole budget (bench/results/drake_reach.md:
+# step) and the arm explored at random for the whole budget (studies/drake_reach_report/drake_reach.md:
 # 12% success). Networks, lr, gamma and tau are TD3's (drake_td3).
 defaults:
   - drake_report_schedule

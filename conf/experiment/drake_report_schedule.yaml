@@ -8,5 +8,6 @@ offpolicy:
   init_random_frames: 1000
   batch_size: 100
   buffer_size: 100000
-eval_every: 2000
-eval_episodes: 20
+eval:
+  every: 2000
+  episodes: 20

@@ -31,5 +31,6 @@ offpolicy:
   utd_ratio: 1.0
   batch_size: 256
   buffer_size: 1000000
-eval_every: 5000
-eval_episodes: 10
+eval:
+  every: 5000
+  episodes: 10

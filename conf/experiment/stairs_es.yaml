@@ -36,9 +36,11 @@ algo:
   lr: 0.06
   weight_decay: 0.0
   obs_norm: false
-  eval_every_generations: 10
 
 seed: 42
 total_frames: 25600000    # >= 100 generations (see above)
-eval_episodes: 10
+eval:
+  every: 1000000           # env frames (the report evaluated every 10 generations; one is at
+                           # most 256 members x 1000 steps = 256,000 frames)
+  episodes: 10
 ckpt_every: 50000

@@ -21,6 +21,7 @@ offpolicy:
   init_random_frames: 10000   # not in the report; the SAC papers' 10k random steps
   buffer_size: 1000000
   batch_size: 128
-eval_every: 10000
-eval_episodes: 10
+eval:
+  every: 10000
+  episodes: 10
 ckpt_every: 50000

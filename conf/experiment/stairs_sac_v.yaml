@@ -30,6 +30,7 @@ offpolicy:
   init_random_frames: 1000     # not in Table I; the code's random actions for 1000 frames
   buffer_size: 1000000         # Table I
   batch_size: 128              # Table I
-eval_every: 10000            # as stairs_sac: about every 10 episodes of 1000 frames
-eval_episodes: 10            # as stairs_es (report 004's ES: 10 episodes)
+eval:
+  every: 10000            # as stairs_sac: about every 10 episodes of 1000 frames
+  episodes: 10            # as stairs_es (report 004's ES: 10 episodes)
 ckpt_every: 50000

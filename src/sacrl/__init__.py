@@ -1,3 +1,3 @@
 """sacrl: Hydra-configured continuous-control RL experiments on TorchRL."""
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"

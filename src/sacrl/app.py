@@ -15,7 +15,8 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from sacrl.errors import ConfigError, MissingDependency
-from sacrl.resuming import OFFPOLICY_KEYS, refuse_occupied, resume_changes, resumed_config
+from sacrl.resuming import refuse_occupied, resume_changes, resumed_config
+from sacrl.schema.moved import moved_line
 from sacrl.signals import stop_requested_at_startup
 from sacrl.status import EXIT
 
@@ -60,13 +61,13 @@ def grid_threads(launcher: DictConfig) -> int | None:
 
 
 def grid_identity(cfg: DictConfig) -> None:
-    """In a grid: split the cores between parallel jobs (unless ``threads`` is set) and
+    """In a grid: split the cores between parallel jobs (unless ``runtime.threads`` is set) and
     give an offline wandb run its group (the grid) and name (the job's overrides)."""
     hc = HydraConfig.get()
     overrides = [o for o in hc.overrides.task if not o.startswith("hydra")]
     with open_dict(cfg):
-        if cfg.get("threads") is None:
-            cfg.threads = grid_threads(hc.launcher)
+        if cfg.runtime.threads is None:
+            cfg.runtime.threads = grid_threads(hc.launcher)
         wandb = (cfg.get("logger") or {}).get("wandb")
         if wandb is not None:
             sweep = Path(hc.sweep.dir)
@@ -171,15 +172,13 @@ def _checked_job(cfg: DictConfig) -> None:
 
 
 def moved_key(args: list[str]) -> str | None:
-    """The error line for an override of a key that moved under ``offpolicy.`` (Hydra's own
-    error says only that the key is not in the config), else None."""
+    """The error line for an override of a key that moved or was removed (Hydra's own error
+    says only that the key is not in the config), else None."""
     for arg in args:
-        key, sep, value = arg.lstrip("+~").partition("=")
-        if sep and key in OFFPOLICY_KEYS:
-            return (
-                f"{key}={value} is invalid: the off-policy loop's keys moved under "
-                f"offpolicy.; use offpolicy.{key}={value}"
-            )
+        key, sep, value = arg.partition("=")
+        line = moved_line(key, value) if sep else None
+        if line is not None:
+            return line
     return None
 
 

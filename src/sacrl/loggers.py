@@ -132,13 +132,13 @@ def run_identity(run_dir: Path, config: dict) -> tuple[str, str]:
     run = Run(run_dir, config, _overrides(run_dir), choices={}, status=None)
     settings = {k: v for k, v in run.settings().items() if k.rsplit(".", 1)[-1] != "seed"}
     digest = hashlib.sha1(repr(sorted(settings.items())).encode()).hexdigest()[:8]
-    extra = [o for o in run.label_overrides() if not o.startswith("seeds_per_process=")]
+    extra = [o for o in run.label_overrides() if not o.startswith("runtime.seeds_per_process=")]
     label = " ".join([f"{run.algo} on {run.env}", *extra])
     return _fit(label, f" #{digest}"), _fit(label, f" seed={config.get('seed')}")
 
 
 def _overrides(run_dir: Path) -> list[str] | None:
-    """The command line of the run's Hydra job; a seed of ``seeds_per_process`` reads its
+    """The command line of the run's Hydra job; a seed of ``runtime.seeds_per_process`` reads its
     job's (the folder above)."""
     grouped = (run_dir.parent / "seed_group.json").exists()
     for folder in (run_dir, run_dir.parent) if grouped else (run_dir,):

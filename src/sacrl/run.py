@@ -37,9 +37,11 @@ def check_device(device: str) -> None:
             if have
             else "CUDA is not available on this machine"
         )
-        raise ConfigError(f"device={device!r} is invalid: {rule}")
+        raise ConfigError(f"runtime.device={device!r} is invalid: {rule}")
     if dev.type == "mps" and not torch.backends.mps.is_available():
-        raise ConfigError(f"device={device!r} is invalid: MPS is not available on this machine")
+        raise ConfigError(
+            f"runtime.device={device!r} is invalid: MPS is not available on this machine"
+        )
 
 
 def _checked(cfg: DictConfig, run_dir: Path, validated: bool) -> dict | None:
@@ -49,7 +51,7 @@ def _checked(cfg: DictConfig, run_dir: Path, validated: bool) -> dict | None:
     try:
         if not validated:
             validate(cfg)  # before anything is written: a bad config leaves no folder behind
-        check_device(str(cfg.device))
+        check_device(str(cfg.runtime.device))
     except ConfigError as err:
         if run_dir.exists() and not resuming and not occupied(run_dir):
             run_status.write_failure(run_dir, err)  # a grid job's folder (Hydra made it)

@@ -23,6 +23,7 @@ from sacrl.errors import ConfigError, FolderInUse
 from sacrl.loggers import make_loggers
 from sacrl.metrics import MetricsFile, read_metrics
 from sacrl.progress import Progress
+from sacrl.version import stamp
 
 log = logging.getLogger("sacrl")
 EVAL_SEED_OFFSET = 10_000  # the evaluation env's seed is seed + this
@@ -38,7 +39,7 @@ class Sink:
         self.loggers = make_loggers(config.get("logger"), run_dir, config)
         self.bar = Progress(cfg.total_frames, initial_frames, cfg.get("progress", "auto"))
         self.last_eval: float | None = None
-        self.video_dir = run_dir / "videos" if cfg.get("eval_video") else None
+        self.video_dir = run_dir / "videos" if cfg.eval.video else None
         self.seed = cfg.seed  # named on each evaluation line: K seeds share one log
         self.video_seed = cfg.seed + EVAL_SEED_OFFSET
 
@@ -58,7 +59,7 @@ class Sink:
                 log.info(msg)
 
     def eval_video(self, env, policy, frames: int) -> None:
-        """With ``eval_video=true``: ``record_eval_video``, sent to the loggers too."""
+        """With ``eval.video=true``: ``record_eval_video``, sent to the loggers too."""
         if self.video_dir is not None:
             path = record_eval_video(self.video_dir, self.video_seed, env, policy, frames)
             self.publish_video(path, frames)
@@ -137,7 +138,7 @@ def set_threads(threads: int | None) -> None:
 
 def eval_render_size(cfg: DictConfig) -> tuple[int, int] | None:
     """(width, height) for the evaluation env when evaluation videos are on."""
-    return tuple(cfg.get("video_size") or (320, 240)) if cfg.get("eval_video") else None
+    return tuple(cfg.eval.video_size) if cfg.eval.video else None
 
 
 def prepare_run(cfg: DictConfig, run_dir: str | Path) -> tuple[Path, dict | None, Sink]:
@@ -147,8 +148,9 @@ def prepare_run(cfg: DictConfig, run_dir: str | Path) -> tuple[Path, dict | None
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if not (run_dir / "config.yaml").exists():
+        stamp(run_dir)
         OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
-    set_threads(cfg.get("threads"))
+    set_threads(cfg.runtime.threads)
     seed_everything(cfg.seed)
     state = ckpt.load_last(run_dir / "ckpt")
     if state is None:

@@ -8,12 +8,19 @@ SIGHUP keep their default, ending the process): a
 KeyboardInterrupt raised inside a library's import can be swallowed there (the run then
 went on to its end, exit 0) or come out as another error (exit 1). The record makes both
 end as an interrupted start (one line, exit 3).
+
+``die_with_parent`` ends a worker process (ES's population, the evaluation's helper) with
+the run that started it, however the run dies.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import os
 import signal
 import threading
+import time
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _startup = {"requested": False}
@@ -60,3 +67,26 @@ class GracefulStop:
     def __exit__(self, *exc) -> None:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
+
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """End this worker when its parent dies, however it dies (kill -9 included): a forked
+    worker holds both ends of its pipe, so it would wait for work forever. Linux: the kernel
+    sends SIGKILL (prctl PR_SET_PDEATHSIG); elsewhere a thread watches the parent's pid."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL) != 0:
+            raise OSError(ctypes.get_errno(), "prctl")
+    except (OSError, AttributeError):
+        threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+    if os.getppid() != parent_pid:  # it died before the signal was armed
+        os._exit(1)
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(1.0)
+    os._exit(1)

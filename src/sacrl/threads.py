@@ -1,10 +1,8 @@
 """Torch's thread count around the small forwards that should not use a second thread.
 
-The evaluation's forwards (at most ``eval_episodes`` rows) and the lagged collector's (one
-row a step, in a thread of its own) gain nothing from a second OpenMP thread, and at two they
-cost: MKL rounds a batch of rows and one row differently on some hosts, and a second thread
-that runs torch at the loop's count starts a second team of OpenMP workers that competes
-with the update's for the same cores.
+The evaluation's forwards (at most ``eval.episodes`` rows) gain nothing from a second OpenMP
+thread, and at two they cost: MKL rounds a batch of rows and one row differently on some
+hosts, so the episodes could not run side by side.
 """
 
 from __future__ import annotations

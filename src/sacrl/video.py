@@ -24,14 +24,11 @@ WIDTH, HEIGHT = 480, 360
 MAX_STEPS = 100_000  # a safety net: episodes end through the env's own time limit
 
 
-def gym_env(env):
-    """The gymnasium env (with its wrappers) under sacrl's TorchRL env."""
-    return env.base_env._env
-
-
 def record_rollout(env, policy, seed: int, path: str | Path) -> tuple[Path, float, int]:
     """One deterministic episode of ``env`` (made with ``render_size``) from ``seed``, written
     to ``path``: (path, return, frame count = steps + 1)."""
+    from sacrl.envs import gym_env  # after MUJOCO_GL is set above
+
     raw = gym_env(env)
     if raw.render_mode != "rgb_array":
         raise ValueError("record_rollout needs an env made with make_env(..., render_size=...)")

@@ -24,7 +24,7 @@ ENVS = sorted(p.stem for p in (Path(config_dir()) / "env").glob("*.yaml"))
 @pytest.mark.parametrize("env", ["reacher", "ant"])
 @pytest.mark.parametrize("algo", ALGOS)
 def test_tiny_job_runs(algo, env, tmp_path):
-    summary = train(make_cfg(f"algo={algo}", f"env={env}", "eval_episodes=1"), tmp_path)
+    summary = train(make_cfg(f"algo={algo}", f"env={env}", "eval.episodes=1"), tmp_path)
     assert summary["status"] == "done" and summary["frames"] == 300
     with open(tmp_path / "metrics.csv", newline="") as f:
         rows = list(csv.DictReader(f))
@@ -43,10 +43,10 @@ def test_es_tiny_job_runs(env, tmp_path):
         "algo=es",
         f"env={env}",
         "algo.population=4",
-        "algo.eval_every_generations=2",
+        "eval.every=600",
         "env.max_episode_steps=20",
         "total_frames=160",
-        "eval_episodes=1",
+        "eval.episodes=1",
     )
     summary = train(cfg, tmp_path)
     assert summary["status"] == "done" and summary["frames"] >= 160

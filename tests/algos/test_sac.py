@@ -190,29 +190,3 @@ def test_bf16_update_stays_close_to_fp32_and_keeps_fp32_state(env):
         error = (mine.grad - theirs.grad).norm() / theirs.grad.norm()
         assert 0 < error < 0.05
     assert bf16.optimizer.state[bf16.q.flat.data]["exp_avg"].dtype == torch.float32
-
-
-@pytest.mark.slow
-def test_compiled_update_matches_eager(env):
-    """compile=true (torch.compile of the step, Adam's own step inside it): the same losses,
-    parameters and Adam moments as the eager update over 3 steps, up to the compiler's
-    rounding."""
-    torch.manual_seed(0)
-    eager = build_algo("sac", env, hidden_sizes=(32, 32))
-    torch.manual_seed(0)
-    compiled = build_algo("sac", env, hidden_sizes=(32, 32), compile=True)
-    start = eager.q.flat.data.clone()
-    batch = fixed_batch(env, 64)
-    for step in range(3):
-        torch.manual_seed(step)
-        a = update_once(eager, batch)
-        torch.manual_seed(step)
-        b = update_once(compiled, batch)
-        for key in a.keys():
-            assert b[key].item() == pytest.approx(a[key].item(), rel=1e-4, abs=1e-6), key
-    for mine, theirs in ((compiled.q, eager.q), (compiled.actor, eager.actor)):
-        torch.testing.assert_close(mine.flat.data, theirs.flat.data, rtol=1e-4, atol=1e-6)
-        m, t = compiled.optimizer.state[mine.flat.data], eager.optimizer.state[theirs.flat.data]
-        assert int(m["step"]) == int(t["step"]) == 3
-        torch.testing.assert_close(m["exp_avg"], t["exp_avg"], rtol=1e-3, atol=1e-7)
-    assert not torch.equal(eager.q.flat.data, start)  # it trained

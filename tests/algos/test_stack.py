@@ -6,7 +6,6 @@ import pytest
 import torch
 from torch import nn
 
-from sacrl.algos import stack as stack_module
 from sacrl.algos.policies import mlp
 from sacrl.algos.stack import Flat, Member, StackedMLP
 
@@ -86,23 +85,3 @@ def test_twin_stack_rows_are_each_seeds_twins():
     assert q.flat.seed_state(2)["weights.0"].shape == (2, 5, 3)
     target = q.target()
     assert torch.equal(target.flat.data, q.flat.data) and target.flat.data.grad is None
-
-
-@pytest.mark.parametrize("direct", [None, True, False])
-def test_a_batched_weight_gradient_is_autograds_whichever_way_it_is_taken(monkeypatch, direct):
-    """``backward_by_hand``'s weight gradient of a batched layer is the transposed product
-    autograd takes, bit for bit: on the call that checks whether the product may be taken
-    straight into the gradient's layout (None), on later calls either way (True, False:
-    the check's answer, as on a host where it does not match), every call."""
-    monkeypatch.setattr(stack_module, "_DIRECT_WEIGHT_GRAD", {})
-    torch.manual_seed(0)
-    g_w = torch.empty(2, 300, 400)
-    for call in range(3):
-        h, grad = torch.randn(2, 256, 400), torch.randn(2, 256, 300)
-        if direct is not None and call == 1:  # the check's answer, whatever it was here
-            table = stack_module._DIRECT_WEIGHT_GRAD
-            table.update(dict.fromkeys(table, direct))
-        g_w.fill_(float("nan"))
-        stack_module._batched_weight_grad(h, grad, g_w)
-        assert torch.equal(g_w, torch.bmm(h.mT, grad).mT)
-    assert len(stack_module._DIRECT_WEIGHT_GRAD) == 1  # one shape: checked once

@@ -19,9 +19,9 @@ SHORT = [
     "offpolicy.init_random_frames=500",
     "offpolicy.batch_size=64",
     "offpolicy.buffer_size=10000",
-    "eval_every=3000",
-    "eval_episodes=5",
-    "log_every=1000",
+    "eval.every=3000",
+    "eval.episodes=5",
+    "offpolicy.log_every=1000",
     "ckpt_every=0",
 ]
 
@@ -46,15 +46,15 @@ def test_a_torchrl_objective_from_yaml_learns_reacher(algo, tmp_path):
 def test_a_torchrl_objective_from_yaml_runs_and_updates_its_networks(algo, tmp_path):
     """The default suite's short form of the learning test above: 400 frames, 200 updates
     of small networks, to the end of the run, every parameter of the loss moved."""
-    tiny = ["algo.hidden_sizes=[16,16]", "offpolicy.batch_size=16", "eval_episodes=1"]
+    tiny = ["algo.hidden_sizes=[16,16]", "offpolicy.batch_size=16", "eval.episodes=1"]
     cfg = make_cfg(
         f"algo={algo}",
         *SHORT,
         *tiny,
         "total_frames=400",
         "offpolicy.init_random_frames=200",
-        "eval_every=400",
-        "log_every=200",
+        "eval.every=400",
+        "offpolicy.log_every=200",
     )
     with opened_run(cfg, tmp_path) as loop:
         params = dict(loop.lanes[0].algo.algo.loss.named_parameters())
@@ -67,7 +67,7 @@ def test_a_torchrl_objective_from_yaml_runs_and_updates_its_networks(algo, tmp_p
 
 def test_the_adapter_trains_one_seed_a_process():
     env = make_env(make_cfg().env, seed=0)
-    with pytest.raises(ValueError, match="seeds_per_process=2"):
+    with pytest.raises(ValueError, match="runtime.seeds_per_process=2"):
         build_algo("redq", env, seeds=2)
     algo = build_algo("ddpg", env, hidden_sizes=(8, 8))
     assert algo.draw_noise(3, 16) is None  # the loss draws its own noise

@@ -34,10 +34,10 @@ def test_a_run_without_pydrake_stops_with_one_line_that_works(tmp_path):
         "env=drake_reach",
         "total_frames=100",
         "offpolicy.init_random_frames=50",
-        "eval_every=50",
+        "eval.every=50",
     ]
     out = subprocess.run(
-        [sys.executable, "-m", "sacrl", *args, "progress=false", "threads=1"],
+        [sys.executable, "-m", "sacrl", *args, "progress=false", "runtime.threads=1"],
         cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300,
     )  # fmt: skip
     assert out.returncode == 2, out.stderr

@@ -22,3 +22,18 @@ def test_same_seed_same_rollout():
     torch.manual_seed(0)
     b = make_env(cfg, seed=3).rollout(20)
     assert torch.equal(a["next", "observation"], b["next", "observation"])
+
+
+def test_gym_env_reads_the_gymnasium_env_under_torchrls():
+    """``envs.gym_env`` reads TorchRL's private ``GymEnv._env``: if TorchRL renames it, this
+    fails here instead of the direct collector and the evaluation failing elsewhere."""
+    import gymnasium as gym
+
+    from sacrl.envs import gym_env
+
+    env = make_env(make_cfg().env, seed=0)
+    inner = gym_env(env)
+    assert isinstance(inner, gym.Env)
+    assert inner.spec.id == make_cfg().env.id
+    obs, _ = inner.reset(seed=1)
+    assert obs.shape == env.observation_spec["observation"].shape

@@ -108,12 +108,7 @@ def adam_step(opt: torch.optim.Adam) -> None:
     grad scaling or decoupled weight decay): the same fused kernel call per group with the
     same arguments, so the same numbers, without ``Optimizer.step``'s bookkeeping around it
     (about 0.3 ms a step on the 2-core hosts, 3-4% of an update). Its state is the
-    optimiser's own, initialised as Adam initialises it, so checkpoints are unchanged.
-    Inside ``torch.compile`` (SAC's ``compile=true``) it is ``opt.step()``: the compiler
-    traces Adam's own step, and cannot trace the kernel called on its own."""
-    if torch.compiler.is_compiling():
-        opt.step()
-        return
+    optimiser's own, initialised as Adam initialises it, so checkpoints are unchanged."""
     with torch.no_grad():
         for group in opt.param_groups:
             (param,) = group["params"]
@@ -190,28 +185,3 @@ def unpack(batch: TensorDictBase, device) -> tuple[torch.Tensor, ...]:
 def _stack(parts: Sequence[torch.Tensor]) -> torch.Tensor:
     """The seeds' tensors along a leading seed axis (a view for one seed)."""
     return parts[0].unsqueeze(0) if len(parts) == 1 else torch.stack(list(parts))
-
-
-def legacy_factory(cls: type, algo: str, **defaults):
-    """``make_<algo>``, the ``_target_`` of run folders written by sacrl 0.1, whose SAC, TD3
-    and SAC-V had a fused and a TorchRL implementation (``algo.impl``): fused is ``cls``;
-    TorchRL's runs through ``torchrl_loss.py`` now (``algo=torchrl_<algo>``), with another
-    layout of its state, which ``python -m sacrl.convert`` writes."""
-
-    def make(env, *, impl: str = "fused", **kwargs):
-        legacy_impl(impl, algo)
-        return cls(env, **{**defaults, **kwargs})
-
-    return make
-
-
-def legacy_impl(impl: str, algo: str) -> None:
-    """Stop on sacrl 0.1's TorchRL implementation with the line that says how to convert."""
-    if impl == "torchrl":
-        raise ValueError(
-            f"algo.impl=torchrl: this run folder was written by sacrl 0.1 (0.2 runs TorchRL "
-            f"losses through one adapter); convert it with: python -m sacrl.convert <run "
-            f"folder> (it becomes algo=torchrl_{algo})"
-        )
-    if impl != "fused":
-        raise ValueError(f"algo.impl={impl!r} is invalid: sacrl 0.1 had fused and torchrl")

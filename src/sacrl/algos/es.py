@@ -30,15 +30,7 @@ FITNESS = ("centred_rank", "zscore", "raw")
 OPTIMIZERS = ("adam", "sgd")
 ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
 # Keys of conf/algo/es.yaml that the loop reads (cfg.algo.<key>), not the method.
-LOOP_KEYS = (
-    "loop",
-    "backend",
-    "workers",
-    "ray_address",
-    "eval_every_generations",
-    "lockstep_members",
-    "batch_size",
-)  # batch_size: lockstep_members in sacrl 0.1 run folders
+LOOP_KEYS = ("loop", "backend", "workers", "ray_address", "lockstep_members")
 
 
 # -- fitness shaping and the gradient estimate ----------------------------------------------

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from copy import deepcopy
 
 import torch
 import torch.nn.functional as F
@@ -65,13 +64,11 @@ class _SquashedGaussianAct(nn.Module):
         self.register_buffer("low", low)
         self.register_buffer("half_range", (high - low) / 2)
 
-    generator: torch.Generator | None = None  # None: the global RNG (see lagged_copy)
-
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         if exploration_type() != InteractionType.RANDOM:
             return self.deterministic_rows(observation)
         loc, scale = gaussian_head(self.net(observation))
-        loc = loc + scale * _normal_like(loc, self.generator)
+        loc = loc + scale * torch.randn_like(loc)
         return self.low + self.half_range * (torch.tanh(loc) + 1)
 
     def deterministic_rows(self, observation: torch.Tensor) -> torch.Tensor:
@@ -99,8 +96,6 @@ class _TanhExploreAct(nn.Module):
         for name, value in buffers.items():
             self.register_buffer(name, value)
 
-    generator: torch.Generator | None = None  # None: the global RNG (see lagged_copy)
-
     def deterministic_rows(self, observation: torch.Tensor) -> torch.Tensor:
         """The evaluation's action, mid + half tanh(net(obs)), each row from ``rows_of``."""
         return self.mid + self.span * torch.tanh(rows_of(self.net, observation))
@@ -109,7 +104,7 @@ class _TanhExploreAct(nn.Module):
         if exploration_type() != InteractionType.RANDOM:
             return self.deterministic_rows(observation)
         action = self.mid + self.span * torch.tanh(self.net(observation))
-        noise = self.noise_std * _normal_like(action, self.generator)
+        noise = self.noise_std * torch.randn_like(action)
         return (action + noise).clamp(self.low, self.high)
 
 
@@ -132,40 +127,6 @@ def rows_of(net: nn.Module, observation: torch.Tensor) -> torch.Tensor:
         return net(observation)
     out = rows(observation.reshape(-1, observation.shape[-1]))
     return out.reshape(*observation.shape[:-1], out.shape[-1])
-
-
-def _normal_like(x: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
-    if generator is None:
-        return torch.randn_like(x)
-    return torch.randn(x.shape, generator=generator, dtype=x.dtype, device=x.device)
-
-
-ACTING = (_SquashedGaussianAct, _TanhExploreAct)
-
-
-def lagged_copy(policy: TensorDictModule, generator: torch.Generator) -> TensorDictModule:
-    """A copy of a native acting policy with weights of its own (``sync_weights`` sets them)
-    and exploration noise from ``generator``: a collector can act with it while the
-    original trains, and its draws interleave with no one else's."""
-    if type(policy) is not TensorDictModule or not isinstance(policy.module, ACTING):
-        raise TypeError(f"no lagged copy of {type(policy).__name__}: a native acting policy only")
-    copy = deepcopy(policy)  # a Member copies its seed's weights, without the stack
-    copy.module.generator = generator
-    return copy
-
-
-def acting_weights(policy: TensorDictModule) -> list[torch.Tensor]:
-    """Every tensor an acting policy computes with, in a fixed order (a Member's views too)."""
-    tensors = [*policy.parameters(), *policy.buffers()]
-    for module in policy.modules():
-        tensors += [t for pair in getattr(module, "layers", ()) for t in pair]
-    return tensors
-
-
-@torch.no_grad()
-def sync_weights(dst: TensorDictModule, src: TensorDictModule) -> None:
-    for a, b in zip(acting_weights(dst), acting_weights(src), strict=True):
-        a.copy_(b)
 
 
 # -- TorchRL actors, for the losses of torchrl_loss.py ---------------------------------------

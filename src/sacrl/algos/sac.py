@@ -6,8 +6,7 @@ paper, summed over the twins: ``sum_i mean_b (Q_i - y)^2``, twice the paper's J_
 network (Adam is invariant to that constant factor). Seed k's actor is member k of a stack
 over K, its twin Q networks members 2k and 2k+1 of a stack over 2K, its temperature
 ``log_alpha[k]``. One backward and one fused Adam step train every network of every seed;
-the Polyak step is one ``lerp_``. No tensordict work happens inside the step, so it also
-compiles cleanly (``compile=true``). TorchRL's ``SACLoss`` runs through ``torchrl_loss.py``
+the Polyak step is one ``lerp_``. TorchRL's ``SACLoss`` runs through ``torchrl_loss.py``
 (``algo=torchrl_sac``; the tests check both against the paper and each other).
 """
 
@@ -18,7 +17,7 @@ from collections.abc import Sequence
 
 import torch
 
-from sacrl.algos.base import SeedAlgo, legacy_factory
+from sacrl.algos.base import SeedAlgo
 from sacrl.algos.policies import gaussian_head, squash, squashed_gaussian_policy
 from sacrl.algos.stack import Flat, Member
 
@@ -32,7 +31,7 @@ class SAC(SeedAlgo):
     def __init__(self, env, *, hidden_sizes: Sequence[int], lr: float, actor_lr: float | None,
                  critic_lr: float | None, alpha_lr: float | None, gamma: float, tau: float,
                  alpha_init: float, learn_alpha: bool, target_entropy: float | str,
-                 compile: bool, precision: str, seeds: int = 1, device="cpu"):  # fmt: skip
+                 precision: str, seeds: int = 1, device="cpu"):  # fmt: skip
         super().__init__(env, seeds, device, precision)
         self.gamma, self.tau = gamma, tau
         o, a, hidden = self.obs_dim, self.act_dim, list(hidden_sizes)
@@ -56,8 +55,6 @@ class SAC(SeedAlgo):
             groups.append((self.alpha_part, alpha_lr or lr))
         self.optimizer = self.adam("optimizer", groups)
         self.grads = [part.data.grad for part, _ in groups]
-        if compile:
-            self.step = torch.compile(self.step)
 
     def policy(self, k: int):
         """Seed k's collector policy: its own actor, exploring with the global RNG (which
@@ -92,6 +89,3 @@ class SAC(SeedAlgo):
         """One gradient step on every network, then the Polyak step of the target Qs."""
         terms = ("loss_qvalue", "loss_actor", "loss_alpha")
         return self.joint_step(tensors, terms, self.q_target, self.q)
-
-
-make_sac = legacy_factory(SAC, "sac")  # the _target_ of run folders of sacrl 0.1

@@ -30,7 +30,7 @@ from collections.abc import Sequence
 
 import torch
 
-from sacrl.algos.base import SeedAlgo, legacy_factory
+from sacrl.algos.base import SeedAlgo
 from sacrl.algos.policies import gaussian_head, squash, squashed_gaussian_policy
 from sacrl.algos.stack import Member
 
@@ -103,7 +103,3 @@ class SACV(SeedAlgo):
         """One gradient step on every network, then the Polyak step of the target V."""
         terms = ("loss_actor", "loss_qvalue", "loss_value")
         return self.joint_step(tensors, terms, self.v_target, self.v)
-
-
-# The _target_ of run folders of sacrl 0.1, whose SAC-V had no precision setting.
-make_sac_v = legacy_factory(SACV, "sac_v", precision="fp32")

@@ -176,8 +176,8 @@ class StackedMLP:
         gradient with respect to the input, returned (else None). What ``backward()``
         accumulates into the zeroed buffer, bit for bit (the same kernels on the same
         layouts: ``mm``/``bmm``, the biases' sum over the batch, ReLU's
-        ``threshold_backward``), without building and walking a graph: 15% off a twin
-        critic's forward and backward (``bench/results/manual_backward_epyc.md``)."""
+        ``threshold_backward``), without building and walking a graph (measured in
+        docs/performance.md)."""
         lone = kept[0].dim() == 2
         layers = _lone(self._members(twin)) if lone else self._members(twin)
         if weights and twin is not None:
@@ -194,7 +194,7 @@ class StackedMLP:
                     if lone:  # autograd's layout for a transposed mat2 (mm_mat2_backward)
                         torch.mm(grad.mT, h, out=g_w)
                     else:  # baddbmm's: the product in [in, out], then transposed
-                        _batched_weight_grad(h, grad, g_w)
+                        g_w.copy_(torch.bmm(h.mT, grad).mT)
                     torch.sum(grad, -2, keepdim=not lone, out=g_b)
                 if i == 0 and not inputs:
                     return None
@@ -211,36 +211,6 @@ class StackedMLP:
     def layers_grad(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
         """Each layer's (weight, bias) gradient: views of the flat gradient buffer."""
         return [(w.grad, b.grad) for w, b in self.layers]
-
-
-# Whether ``_batched_weight_grad`` may take its product straight into the gradient's layout
-# on this host, by the key it computes; learned on the first call of each key.
-_DIRECT_WEIGHT_GRAD: dict[tuple, bool] = {}
-
-
-def _batched_weight_grad(h: torch.Tensor, grad: torch.Tensor, g_w: torch.Tensor) -> None:
-    """Write autograd's weight gradient of a batched layer, ``bmm(h^T, grad)`` [n, in, out]
-    transposed, into ``g_w`` [n, out, in]. The same product taken the other way round,
-    ``bmm(grad^T, h)``, lands in ``g_w``'s layout without the transposed copy (120-145 us of
-    copying less a TD3 update at 400-300 on 2 Intel Xeon cores, 0.6-2.0% of its op time:
-    ``bench/results/weight_grad_ab_xeon.md``); it is used where it gives autograd's bits.
-    That is checked on the first call of each shape, stride, alignment and thread count, on
-    that call's own tensors: what MKL chooses (kernel, blocking, so the order of summation)
-    depends on those and not on the values, so a product that matches on one batch matches
-    on the next. Where it does not match (no host seen so far), the copy stays."""
-    key = (h.shape, h.stride(), grad.shape, grad.stride(), h.dtype, h.device,
-           g_w.data_ptr() % 64, torch.get_num_threads())  # fmt: skip
-    direct = _DIRECT_WEIGHT_GRAD.get(key)
-    if direct is None:
-        reference = torch.bmm(h.mT, grad).mT
-        torch.bmm(grad.mT, h, out=g_w)
-        direct = _DIRECT_WEIGHT_GRAD[key] = torch.equal(g_w, reference)
-        if not direct:
-            g_w.copy_(reference)
-    elif direct:
-        torch.bmm(grad.mT, h, out=g_w)
-    else:
-        g_w.copy_(torch.bmm(h.mT, grad).mT)
 
 
 def _lone(layers):
@@ -317,7 +287,7 @@ class Member(nn.Module):
         return _layers(_rows_linear, self.layers, obs.unsqueeze(1), self.fp32_out).squeeze(1)
 
     def __getstate__(self) -> dict:
-        """Pickled (sent to an evaluation process): a copy of this seed's weights as they
+        """Pickled (sent to the evaluation's helper process): a copy of this seed's weights as they
         are now, without the stack of every seed and its gradients."""
         state = dict(self.__dict__)
         state["stack"] = None

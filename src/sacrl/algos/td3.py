@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 import torch
 
-from sacrl.algos.base import SeedAlgo, adam_step, legacy_factory
+from sacrl.algos.base import SeedAlgo, adam_step
 from sacrl.algos.policies import tanh_exploration_policy
 from sacrl.algos.stack import Member, StackedMLP
 
@@ -179,6 +179,3 @@ class TD3(SeedAlgo):
         elif updates not in (0, self.updates):
             raise ValueError(f"seed {k} is at update {updates}, its group at {self.updates}")
         self.last_actor_loss[k] = state["last_actor_loss"].to(self.device)
-
-
-make_td3 = legacy_factory(TD3, "td3")  # the _target_ of run folders of sacrl 0.1

@@ -31,14 +31,14 @@ from sacrl.algos.policies import act_dim, mlp, obs_dim
 class TorchRLLoss:
     """The loop's interface (``base.py``) around one TorchRL loss, for K = 1 seed."""
 
-    # One seed a process: sacrl.schema refuses seeds_per_process > 1 for this algo.
+    # One seed a process: sacrl.schema refuses runtime.seeds_per_process > 1 for this algo.
 
     def __init__(self, env, *, loss: Callable, networks: dict[str, Callable],
                  hidden_sizes: Sequence[int], lr: float, gamma: float, tau: float,
                  policy_delay: int, delayed: Sequence[str], exploration: Callable | None,
                  seeds: int = 1, device="cpu"):  # fmt: skip
         if seeds != 1:
-            raise ValueError(f"seeds_per_process={seeds}: a TorchRL loss trains one seed")
+            raise ValueError(f"runtime.seeds_per_process={seeds}: a TorchRL loss trains one seed")
         if int(policy_delay) < 1:
             raise ValueError(f"policy_delay must be >= 1, got {policy_delay}")
         self.device = torch.device(device)

@@ -13,7 +13,10 @@ import copy
 import mujoco
 
 
-def _gym_env(torchrl_env):
+def gym_env(torchrl_env):
+    """The gymnasium env (with its wrappers) under a TorchRL env of ``make_env``: the one
+    place that reads TorchRL's private ``GymEnv._env`` (tests/envs/test_factory.py fails
+    loudly if TorchRL renames it)."""
     base = torchrl_env
     while hasattr(base, "base_env"):
         base = base.base_env
@@ -28,11 +31,11 @@ def _wrappers(env):
 
 def snapshot(torchrl_env) -> dict | None:
     """The env's state, or None when it cannot be captured (resume then starts a new episode)."""
-    return snapshot_gym(_gym_env(torchrl_env))
+    return snapshot_gym(gym_env(torchrl_env))
 
 
 def restore(torchrl_env, state: dict) -> None:
-    restore_gym(_gym_env(torchrl_env), state)
+    restore_gym(gym_env(torchrl_env), state)
 
 
 def snapshot_gym(gym_env) -> dict | None:

@@ -19,10 +19,11 @@ from omegaconf import OmegaConf
 
 from sacrl import status as run_status
 from sacrl.metrics import read_metrics
-from sacrl.resuming import as_today
 
-# Top-level keys that differ between the seeds of one experiment, or never change results.
-NOT_GROUPED = ("seed", "resume", "progress", "threads", "logger", "eval_overlap")
+# Keys that differ between the seeds of one experiment, or never change results (a name
+# leaves out its subtree).
+NOT_GROUPED = ("seed", "resume", "progress", "logger", "runtime.threads", "runtime.eval_helper",
+               "runtime.seeds_per_process")  # fmt: skip
 RETURN = "eval/return_mean"
 TRAIN_RETURN = "train/episode_return"  # mean of the training episodes since the last row
 EVAL_STATS = {"return_mean", "return_std", "return_min", "return_max", "length_mean"}
@@ -123,16 +124,12 @@ class Run:
             how = "still running or killed" if state == "running" else "stopped"
             return "unfinished", f"did not finish ({how}): {at}"
         if not self.evals:
-            return "no evaluation", "finished without any evaluation (eval_every=0?)"
+            return "no evaluation", "finished without any evaluation (eval.every=0?)"
         return None
 
     def settings(self) -> dict[str, str]:
         """The flattened config that makes the experiment (NOT_GROUPED keys left out)."""
-        flat = {
-            k: repr(v)
-            for k, v in flatten(self.config).items()
-            if k.split(".", 1)[0] not in NOT_GROUPED
-        }
+        flat = {k: repr(v) for k, v in flatten(self.config).items() if not _left_out(k)}
         if flat.get("init_from", "None") != "None":  # each seed starts from its own run
             flat["init_from"] = "set"
         return flat
@@ -146,7 +143,7 @@ class Run:
         out = []
         for o in self.overrides or []:
             key = o.split("=", 1)[0].lstrip("+~")
-            if key in ("algo", "env") or key.split(".", 1)[0] in (*NOT_GROUPED, "hydra"):
+            if key in ("algo", "env") or _left_out(key) or key.startswith("hydra"):
                 continue
             out.append(o)
         return out
@@ -166,11 +163,13 @@ def _load_yaml(path: Path) -> Any:
     return OmegaConf.to_container(OmegaConf.load(path), resolve=False)
 
 
+def _left_out(key: str) -> bool:
+    """Whether a flattened config key is one of ``NOT_GROUPED`` or inside one."""
+    return any(key == name or key.startswith(name + ".") for name in NOT_GROUPED)
+
+
 def _load_config(path: Path) -> dict:
-    """A run's config as today's (older folders' off-policy keys moved under ``offpolicy``,
-    sacrl 0.1's fused algo node as today's class: ``as_today``), so runs of either age group
-    by the same keys."""
-    return OmegaConf.to_container(as_today(OmegaConf.load(path)), resolve=False)
+    return _load_yaml(path)
 
 
 def load_run(path: Path) -> Run:
@@ -199,7 +198,7 @@ def load_run(path: Path) -> Run:
 
 
 def is_run_dir(path: Path) -> bool:
-    """A run's folder; a seed group's folder (``seeds_per_process``) is not one: its
+    """A run's folder; a seed group's folder (``runtime.seeds_per_process``) is not one: its
     seeds' run folders are inside it."""
     if (path / "seed_group.json").exists():
         return False

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ValidationError
 from sacrl.errors import ConfigError
 from sacrl.schema.algos import model_for
 from sacrl.schema.envs import KWARGS
+from sacrl.schema.moved import moved_line
 from sacrl.schema.run import LOGGERS, Logger, Run
 
 __all__ = ["validate"]
@@ -179,6 +180,9 @@ def _model_in(annotation: Any) -> type[BaseModel] | None:
 
 
 def _unknown(key: str, value: Any, known: list[str]) -> str:
+    moved = moved_line(key, value)
+    if moved is not None:
+        return moved
     parent, _, name = key.rpartition(".")
     below = [k for k in known if k.endswith("." + name)]  # the same key one level down
     near = below or difflib.get_close_matches(name, known, n=1, cutoff=0.6)

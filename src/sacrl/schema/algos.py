@@ -9,7 +9,6 @@ from typing import Any, ClassVar, Literal
 from pydantic import Field, model_validator
 
 from sacrl.schema.base import (
-    Count,
     Fraction,
     Layers,
     NonNegative,
@@ -30,7 +29,8 @@ class Algo(Strict):
 
     target: Target
     partial: Partial
-    many_seeds: ClassVar[bool] = False  # seeds_per_process > 1: K seeds in one stacked update
+    # runtime.seeds_per_process > 1: K seeds in one stacked update
+    many_seeds: ClassVar[bool] = False
 
 
 class Native(Algo):
@@ -51,7 +51,6 @@ class SAC(Native):
     alpha_init: Positive
     learn_alpha: bool
     target_entropy: Literal["auto"] | float  # auto = -dim(A)
-    compile: bool
 
 
 class SACV(Native):
@@ -67,25 +66,6 @@ class TD3(Native):
     policy_delay: PositiveInt
     exploration_noise: NonNegative
     max_val: Fraction
-
-
-class Legacy(Strict):
-    """The ``algo.impl`` of sacrl 0.1's run folders (``make_sac`` and co.): fused resumes as
-    it is; torchrl stops at the build with the line that says how to convert."""
-
-    impl: Literal["fused", "torchrl"]
-
-
-class LegacySAC(SAC, Legacy):
-    pass
-
-
-class LegacyTD3(TD3, Legacy):
-    pass
-
-
-class LegacySACV(SACV, Legacy):
-    precision: Precision = "fp32"  # sacrl 0.1's SAC-V had no such key (make_sac_v says so)
 
 
 class Constructor(Open):
@@ -129,7 +109,6 @@ class ES(Algo):
     momentum: NonNegative  # sgd only
     weight_decay: NonNegative
     obs_norm: bool
-    eval_every_generations: Count  # 0 = never
     backend: Literal["local", "ray"]
     workers: PositiveInt | None  # None = one per core (at most the population)
     lockstep_members: PositiveInt | None  # None = a worker's whole slice
@@ -152,9 +131,6 @@ BY_TARGET: dict[str, type[Algo]] = {
     "sacrl.algos.td3.TD3": TD3,
     "sacrl.algos.torchrl_loss.TorchRLLoss": TorchRLLoss,
     "sacrl.algos.es.make_es": ES,
-    "sacrl.algos.sac.make_sac": LegacySAC,
-    "sacrl.algos.td3.make_td3": LegacyTD3,
-    "sacrl.algos.sac_v.make_sac_v": LegacySACV,
 }
 
 
@@ -172,7 +148,4 @@ def loop_of(node: dict) -> str:
 
 def model_for(node: Any) -> type[Algo]:
     target = node.get("_target_") if isinstance(node, dict) else None
-    model = BY_TARGET.get(target, Unknown)
-    if issubclass(model, Legacy) and node.get("impl") == "torchrl":
-        return Unknown  # its keys are sacrl 0.1's; the build says how to convert the folder
-    return model
+    return BY_TARGET.get(target, Unknown)

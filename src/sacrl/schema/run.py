@@ -51,36 +51,31 @@ LOGGERS: dict[str, type[Strict]] = {
 class OffPolicy(Strict):
     """The off-policy loop's settings (``offpolicy.*``), in env frames."""
 
+    log_every: Count  # 0 = never
     init_random_frames: Count
     frames_per_batch: PositiveInt
     utd_ratio: Annotated[float, Field(gt=0)]
     batch_size: PositiveInt
     buffer_size: PositiveInt
-    env_workers: PositiveInt
-    collect_overlap: bool
 
 
-class Run(Strict):
-    algo: dict[str, Any]  # checked by sacrl.schema.algos
-    env: Env
-    logger: dict[str, dict[str, Any]]  # checked by LOGGERS[name], else Logger
-    seed: Annotated[int, Field(ge=0)]  # numpy and gymnasium seeds are unsigned
+class Eval(Strict):
+    """The deterministic evaluation (``eval.*``), read by both loops."""
+
+    every: Count  # env frames; 0 = never
+    episodes: PositiveInt
+    video: bool
+    video_size: Size
+
+
+class Runtime(Strict):
+    """Where the run is placed (``runtime.*``, the ``runtime`` config group)."""
+
     device: str
     threads: PositiveInt | None  # None = the cores idle when the run starts
+    env_workers: PositiveInt
     seeds_per_process: PositiveInt
-    total_frames: PositiveInt
-    log_every: Count  # 0 = never (periods of frames)
-    eval_every: Count
-    eval_episodes: PositiveInt
-    eval_video: bool
-    eval_overlap: bool | Literal["process", "thread"]  # true = "process"
-    eval_split: Literal["auto"] | bool  # a second process for the in-loop evaluation
-    video_size: Size
-    ckpt_every: Count
-    progress: Literal["auto"] | bool
-    resume: str | None
-    init_from: str | None
-    offpolicy: OffPolicy  # algo=es does not read it
+    eval_helper: Literal["auto"] | bool  # a second process for the evaluation's episodes
 
     @field_validator("device")
     @classmethod
@@ -89,6 +84,21 @@ class Run(Strict):
             raise ValueError("use cpu, cuda, cuda:N or mps")
         return value
 
+
+class Run(Strict):
+    algo: dict[str, Any]  # checked by sacrl.schema.algos
+    env: Env
+    logger: dict[str, dict[str, Any]]  # checked by LOGGERS[name], else Logger
+    seed: Annotated[int, Field(ge=0)]  # numpy and gymnasium seeds are unsigned
+    total_frames: PositiveInt
+    ckpt_every: Count  # 0 = never (a period of frames)
+    progress: Literal["auto"] | bool
+    resume: str | None
+    init_from: str | None
+    eval: Eval
+    offpolicy: OffPolicy  # algo=es does not read it
+    runtime: Runtime
+
     @model_validator(mode="after")
     def _rules(self, info: ValidationInfo) -> Run:
         algo: Algo = (info.context or {})["algo"]
@@ -96,26 +106,23 @@ class Run(Strict):
             self._evolution(algo)
         else:
             self._off_policy(algo)
-        if self.seeds_per_process > 1 and not algo.many_seeds:
+        if self.eval.every > self.total_frames:
+            rule = (
+                f"longer than the budget total_frames={self.total_frames}: no evaluation would "
+                "run (0 = never evaluate)"
+            )
+            raise bad("eval.every", self.eval.every, rule)
+        if self.runtime.seeds_per_process > 1 and not algo.many_seeds:
             rule = (
                 f"this run's algo ({algo.target}) trains one seed a process; several seeds in "
                 "one process are for the native algorithms (algo=sac, sac_v, td3); use 1, or a "
                 "multirun over seed="
             )
-            raise bad("seeds_per_process", self.seeds_per_process, rule)
+            raise bad("runtime.seeds_per_process", self.runtime.seeds_per_process, rule)
         return self
 
     def _off_policy(self, algo: Algo) -> None:
         o, total = self.offpolicy, self.total_frames
-        if o.collect_overlap and self.seeds_per_process > 1:
-            rule = "the lagged collector is for one seed a process (seeds_per_process=1)"
-            raise bad("offpolicy.collect_overlap", True, rule)
-        if o.collect_overlap and not algo.many_seeds:
-            rule = (
-                f"the lagged collector needs a native acting policy with its own noise "
-                f"(algo=sac, sac_v, td3), not {algo.target}'s"
-            )
-            raise bad("offpolicy.collect_overlap", True, rule)
         per_batch = o.frames_per_batch
         if o.batch_size > o.buffer_size:
             rule = f"larger than offpolicy.buffer_size={o.buffer_size}"
@@ -133,23 +140,15 @@ class Run(Strict):
                 f"stop at {above}; use {below or above} or {above}"
             )
             raise bad("total_frames", total, rule)
-        if per_batch % o.env_workers:
+        workers = self.runtime.env_workers
+        if per_batch % workers:
             rule = (
-                f"not a multiple of offpolicy.env_workers={o.env_workers} "
+                f"not a multiple of runtime.env_workers={workers} "
                 "(each worker steps frames_per_batch / N)"
             )
             raise bad("offpolicy.frames_per_batch", per_batch, rule)
-        if self.eval_every > total:
-            rule = (
-                f"longer than the budget total_frames={total}: no evaluation would run "
-                "(0 = never evaluate)"
-            )
-            raise bad("eval_every", self.eval_every, rule)
 
     def _evolution(self, algo: Algo) -> None:
-        if self.eval_overlap:
-            rule = "the overlapped evaluation is the off-policy loop's; algo=es has its own"
-            raise bad("eval_overlap", self.eval_overlap, rule)
         if self.env.switches_legs():
             raise bad(
                 "env.disable_at",
@@ -169,17 +168,6 @@ class Run(Strict):
                 "before one"
             )
             raise bad("total_frames", total, rule)
-        k = algo.eval_every_generations
-        estimate, at_most = -(-total // most), -(-total // pop)  # ceil: the last may run over
-        if k > estimate:
-            rule = (
-                f"total_frames={total} gives an estimated {estimate} generations (at most "
-                f"algo.population {pop} x {steps} max episode steps = {most} frames a "
-                f"generation; up to {at_most} generations only if episodes end much sooner), "
-                f"fewer than {k}: no evaluation would run; lower it, raise total_frames, or "
-                "0 = never evaluate"
-            )
-            raise bad("algo.eval_every_generations", k, rule)
 
 
 def registered_limit(env_id: str) -> int:

@@ -3,8 +3,9 @@
 It shares with the off-policy loop the run folder, ``metrics.csv`` (``frames`` is the env
 frames the population consumed, so ES and SAC curves share an x-axis), the loggers, the
 progress bar, checkpoints (``ckpt/last.pt`` every ``ckpt_every`` frames, at the end and on
-Ctrl-C/SIGTERM; ``ckpt/best.pt`` at the best evaluation) and the deterministic evaluation of
-``loops/common.py``'s Evaluator on a TorchRL env from ``make_env``. A generation's seeds follow from
+Ctrl-C/SIGTERM; ``ckpt/best.pt`` at the best evaluation) and the deterministic evaluation
+(``sacrl.evaluation.Evaluator`` on a TorchRL env from ``make_env``, after the generation
+that crosses a multiple of ``eval.every`` frames). A generation's seeds follow from
 ``(seed, generation)``, so a resumed run continues the same sequence of generations.
 """
 
@@ -23,7 +24,8 @@ from omegaconf import DictConfig
 
 from sacrl import checkpoint as ckpt
 from sacrl.envs import make_env, plain
-from sacrl.loops.common import Counters, Evaluator, check_finite, crossed
+from sacrl.evaluation import Evaluator
+from sacrl.loops.common import Counters, check_finite, crossed
 from sacrl.loops.evolution.population import Result, make_pool
 from sacrl.rundir import EVAL_SEED_OFFSET, eval_render_size, init_from, prepare_run
 
@@ -33,7 +35,7 @@ log = logging.getLogger("sacrl")
 @dataclass
 class ESSchedule:
     total_frames: int
-    eval_every_generations: int  # 0 = never
+    eval_every: int  # frames, 0 = never
     ckpt_every: int  # frames
 
 
@@ -74,9 +76,9 @@ class EvolutionLoop:
         return stats, result
 
     def _hooks(self, before: int, stats: dict, result: Result) -> None:
-        k = self.s.eval_every_generations
-        do_eval = k > 0 and self.counters.updates % k == 0  # by generation, not at the end:
-        # N + resume + M generations must log what N + M does
+        # after the generation that crosses a multiple of eval_every (not at the end: N +
+        # resume + M generations must log what N + M does)
+        do_eval = crossed(self.s.eval_every, before, self.counters.frames)
         row = self._row(stats, result, do_eval)
         self.sink.progress(self.counters.frames - before, row.get("eval/return_mean"))
         if crossed(self.s.ckpt_every, before, self.counters.frames):
@@ -124,13 +126,6 @@ def resolve_workers(algo_cfg) -> int:
     return int(algo_cfg.get("workers") or min(os.cpu_count() or 1, int(algo_cfg.population)))
 
 
-def lockstep(algo_cfg) -> int | None:
-    """``algo.lockstep_members`` (named ``algo.batch_size`` by sacrl 0.1 run folders)."""
-    if "lockstep_members" in algo_cfg:
-        return algo_cfg.lockstep_members
-    return algo_cfg.get("batch_size")
-
-
 def build_loop(cfg: DictConfig, run_dir: Path, sink) -> EvolutionLoop:
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
     eval_env = make_env(cfg.env, seed=eval_seed, device="cpu", render_size=eval_render_size(cfg))
@@ -138,15 +133,15 @@ def build_loop(cfg: DictConfig, run_dir: Path, sink) -> EvolutionLoop:
     a = cfg.algo
     env_cfg = plain(cfg.env)
     pool = make_pool(
-        env_cfg, algo.spec, a.backend, resolve_workers(a), lockstep(a), a.get("ray_address")
+        env_cfg, algo.spec, a.backend, resolve_workers(a), a.lockstep_members, a.get("ray_address")
     )
     schedule = ESSchedule(
         total_frames=cfg.total_frames,
-        eval_every_generations=int(a.eval_every_generations),
+        eval_every=int(cfg.eval.every),
         ckpt_every=cfg.ckpt_every,
     )
     info_keys = env_cfg.get("info_keys") or {}
-    evaluator = Evaluator(eval_env, cfg.eval_episodes, eval_seed, info_keys, run_dir / "ckpt", sink)
+    evaluator = Evaluator(eval_env, cfg.eval.episodes, eval_seed, info_keys, run_dir / "ckpt", sink)
     return EvolutionLoop(schedule, algo, pool, evaluator, sink, run_dir / "ckpt")
 
 

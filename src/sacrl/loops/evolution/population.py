@@ -31,7 +31,7 @@ import numpy as np
 from sacrl.algos.es import Generation, PolicySpec, normalise
 from sacrl.envs.batched import batched_step
 from sacrl.errors import MissingDependency
-from sacrl.loops.common import die_with_parent
+from sacrl.signals import die_with_parent
 
 _REDUCE = {"max": np.fmax, "min": np.fmin}
 

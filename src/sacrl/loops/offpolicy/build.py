@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import logging
 from collections.abc import Iterator
-from contextlib import ExitStack, contextmanager, suppress
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import torch
@@ -14,15 +14,9 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from sacrl import status as run_status
-from sacrl.algos.policies import lagged_copy
 from sacrl.envs import make_env, make_train_env
-from sacrl.envs.batched import batched_step
 from sacrl.errors import FolderInUse
-from sacrl.evaluation import time_limit
-from sacrl.loops.common import Evaluator
-from sacrl.loops.eval_process import EvalProcess, EvalSpec
-from sacrl.loops.eval_split import EpisodeHelper
-from sacrl.loops.eval_thread import EvalThread
+from sacrl.evaluation import Evaluator
 from sacrl.loops.offpolicy.collect import make_collector
 from sacrl.loops.offpolicy.loop import Lane, OffPolicyLoop, Schedule
 from sacrl.loops.offpolicy.seeds import (
@@ -43,9 +37,9 @@ from sacrl.rundir import (
     set_threads,
 )
 from sacrl.schedules import make_switches, start_config
+from sacrl.version import stamp
 
 log = logging.getLogger("sacrl")
-COLLECT_SEED_OFFSET = 20_000  # collect_overlap: the collector's noise generator's seed - seed
 
 
 def make_schedule(cfg: DictConfig) -> Schedule:
@@ -55,8 +49,8 @@ def make_schedule(cfg: DictConfig) -> Schedule:
         frames_per_batch=cfg.offpolicy.frames_per_batch,
         utd_ratio=cfg.offpolicy.utd_ratio,
         batch_size=cfg.offpolicy.batch_size,
-        log_every=cfg.log_every,
-        eval_every=cfg.eval_every,
+        log_every=cfg.offpolicy.log_every,
+        eval_every=cfg.eval.every,
         ckpt_every=cfg.ckpt_every,
         info_keys=dict(cfg.env.get("info_keys") or {}),
     )
@@ -68,66 +62,26 @@ def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
     )
 
 
-# eval_overlap: where the evaluation runs beside training (true, from before "thread"
-# existed, is the child process); false evaluates in the loop.
-OVERLAPPED = {True: EvalProcess, "process": EvalProcess, "thread": EvalThread}
-
-
-# eval_split=auto starts a helper for evaluations of at least this many env steps (10
-# Ant episodes are 10,000, 1.8x faster with it; 10 Reacher ones are 500, 0.05 s, where it
-# gains nothing and would cost its start and memory)
-AUTO_SPLIT_STEPS = 2000
-
-
-def eval_helper(cfg: DictConfig, eval_env) -> EpisodeHelper | None:
-    """The in-loop evaluation's second process (``eval_split``; ``loops/eval_split.py``), or
-    None: ``true`` wherever the run evaluates more than one episode in the loop, ``auto``
-    there too where the run has two torch threads or more (two cores), the env steps its
-    episodes side by side and an evaluation is at least ``AUTO_SPLIT_STEPS`` steps long."""
-    split = cfg.get("eval_split", False)
-    if split is False or cfg.get("eval_overlap") or cfg.eval_episodes < 2 or not cfg.eval_every:
-        return None
-    if split == "auto":
-        gym_env = eval_env.base_env._env  # make_env's: a gymnasium env under TorchRL's
-        if (torch.get_num_threads() < 2 or batched_step(type(gym_env.unwrapped)) is None
-                or cfg.eval_episodes * time_limit(gym_env) < AUTO_SPLIT_STEPS):  # fmt: skip
-            return None
-    return EpisodeHelper()
-
-
 def build_lane(
     cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory=None, stream=NO_STREAM
 ) -> Lane:
     """One seed's lane; ``algo_factory(env, device)`` builds its algorithm (by default from
     ``cfg.algo``; a seed group passes its seeds' views)."""
-    device = torch.device(cfg.device)
+    device = torch.device(cfg.runtime.device)
     env_cfg = start_config(cfg.env)  # every leg working until a scheduled switch
-    train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.offpolicy.env_workers)
+    train_env = make_train_env(env_cfg, seed=cfg.seed, workers=cfg.runtime.env_workers)
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
     schedule = make_schedule(cfg)
-    overlapped = OVERLAPPED.get(cfg.get("eval_overlap"))
-    if overlapped is not None:
-        spec = EvalSpec(env_cfg, eval_seed, cfg.eval_episodes, schedule.info_keys,
-                        str(run_dir / "ckpt"), eval_render_size(cfg),
-                        sink.video_dir and str(sink.video_dir), sink.video_seed)  # fmt: skip
-        evaluator = overlapped(spec, sink)  # starts while this thread builds the rest
     eval_env = make_env(env_cfg, seed=eval_seed, device="cpu", render_size=eval_render_size(cfg))
     # Shapes from the unbatched eval env: a ParallelEnv's specs lead with the worker dim.
     algo = (algo_factory or seed_factory(cfg, 0, 1, {}))(eval_env, device=device)
-    if overlapped is not None:
-        eval_env.close()  # the overlapped evaluation has its own
-    else:
-        evaluator = Evaluator(
-            eval_env, cfg.eval_episodes, eval_seed, schedule.info_keys, run_dir / "ckpt", sink
-        )
-    acting = None
-    if cfg.offpolicy.get("collect_overlap"):  # its own weights and noise: see LaggedFeed
-        noise = torch.Generator(device=device).manual_seed(cfg.seed + COLLECT_SEED_OFFSET)
-        acting = lagged_copy(algo.policy, noise)
+    helper = cfg.runtime.eval_helper if cfg.eval.every else False
+    evaluator = Evaluator(eval_env, cfg.eval.episodes, eval_seed, schedule.info_keys,
+                          run_dir / "ckpt", sink, helper)  # fmt: skip
     return Lane(
         schedule,
         algo,
-        make_collector(cfg, train_env, acting or algo.policy, device, frames_done),
+        make_collector(cfg, train_env, algo.policy, device, frames_done),
         make_buffer(cfg, "cpu"),
         train_env,
         evaluator,
@@ -135,7 +89,6 @@ def build_lane(
         run_dir,
         switches=make_switches(cfg.env, [train_env, evaluator.env]),
         stream=stream,
-        acting=acting,
     )
 
 
@@ -165,11 +118,12 @@ def lane_folders(cfg: DictConfig, run_dir: Path) -> tuple[list[Path], list[DictC
         return [run_dir], [cfg], [NO_STREAM]
     run_dir.mkdir(parents=True, exist_ok=True)
     if not (run_dir / "config.yaml").exists():
+        stamp(run_dir)
         OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
     folders = [run_dir / f"seed{s}" for s in seeds]
     marker = {"seeds": seeds, "folders": [d.name for d in folders]}
     (run_dir / MARKER).write_text(json.dumps(marker))
-    set_threads(cfg.get("threads"))
+    set_threads(cfg.runtime.threads)
     configs = [seed_config(cfg, s, first=k == 0) for k, s in enumerate(seeds)]
     return folders, configs, [SeedStream() for _ in seeds]
 
@@ -199,7 +153,7 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
     k_seeds = len(folders)
     holder: dict = {}  # the stacked group, made with the first seed's lane
     lanes, sinks = [], []
-    locks, helper = ExitStack(), None
+    locks = ExitStack()
     try:
         if k_seeds > 1:
             hold_seed_folders(folders, configs, locks)
@@ -209,9 +163,6 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
                 sinks.append(sink)
                 factory = seed_factory(one, k, k_seeds, holder)
                 lanes.append(start_lane(one, folder, sink, state, factory, stream))
-        helper = eval_helper(cfg, lanes[0].evaluator.env)  # one for every seed's evaluator
-        for lane in lanes if helper is not None else []:
-            lane.evaluator.helper = helper
         yield OffPolicyLoop(lanes, holder["group"])
     except FolderInUse:
         raise  # another process runs a seed's folder: its status is that process's
@@ -221,12 +172,8 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
         raise
     finally:
         for lane in lanes:
-            with suppress(Exception):  # a failed run keeps the rows its evaluations gave
-                lane.write_rows(block=True)
             lane.collector.shutdown()
             lane.evaluator.close()
-        if helper is not None:
-            helper.close()
         for sink in sinks:
             sink.close()
         locks.close()

@@ -2,7 +2,7 @@
 allows it (one ``make_env`` env in this process and a native acting module).
 
 ``DirectCollector`` steps the gymnasium env under the TorchRL one itself, the way
-``evaluation.direct_episode`` does for the evaluation: the same random warm-up draws, the
+``evaluation.episodes.direct_episode`` does for the evaluation: the same random warm-up draws, the
 same float32 observations and rewards, the same return sums and resets, so every batch
 holds the numbers TorchRL's would (tested key by key), without TorchRL's per-step
 tensordicts, transforms and ``step_mdp`` (about 0.35 ms a frame, a twentieth of an Ant
@@ -21,8 +21,8 @@ from torchrl.collectors import Collector
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from sacrl.envs import ScalarInfoReader
-from sacrl.evaluation import steps_directly
+from sacrl.envs import ScalarInfoReader, gym_env
+from sacrl.evaluation.episodes import steps_directly
 
 CARRIER_KEYS = ("observation", "episode_reward", "step_count")  # a step's running state
 
@@ -92,7 +92,7 @@ class DirectCollector:
         self.env, self.frames_per_batch = env, int(frames_per_batch)
         self.init_random_frames, self.frames = int(init_random_frames), 0
         self.device = torch.device(device)
-        self._gym, self._act = env.base_env._env, policy.module
+        self._gym, self._act = gym_env(env), policy.module
         self._action_spec = env.input_spec["full_action_spec"]
         self._info_keys = [k for r in env.base_env.info_dict_reader for k in r.keys]
         with torch.no_grad():

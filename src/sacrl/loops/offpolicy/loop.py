@@ -11,26 +11,18 @@ Everything a lane owns is in its ``state_dict``, so a run resumes exactly where 
 from __future__ import annotations
 
 import time
-from collections import deque
-from concurrent.futures import ThreadPoolExecutor
-from contextlib import ExitStack
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
 
 import torch
-from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from sacrl import checkpoint as ckpt
 from sacrl import envs
 from sacrl import status as run_status
-from sacrl.algos.policies import acting_weights, sync_weights
-from sacrl.errors import Diverged
 from sacrl.evaluation import EpisodeInfo
 from sacrl.loops.common import Counters, check_finite, crossed
 from sacrl.loops.offpolicy.collect import carrier_of, load_carrier
 from sacrl.loops.offpolicy.seeds import NO_STREAM
-from sacrl.threads import one_torch_thread
 
 # What the algorithms read from a transition; the rest of the collector's output stays out
 # of the replay buffer (smaller storage, cheaper sampling).
@@ -90,12 +82,8 @@ class Lane:
     """One seed of the loop: collect and store, its updates' bookkeeping, its hooks."""
 
     def __init__(self, schedule, algo, collector, buffer, train_env, evaluator, sink, run_dir,
-                 switches=(), stream=NO_STREAM, acting=None):  # fmt: skip
+                 switches=(), stream=NO_STREAM):  # fmt: skip
         self.s, self.algo, self.collector, self.buffer = schedule, algo, collector, buffer
-        # offpolicy.collect_overlap: the collector's own copy of the policy (lagged_copy),
-        # set to the trained one right before each round of updates; and a batch collected
-        # ahead that a stop left unstored (it is saved, and stored first on resume).
-        self.acting, self.pending = acting, None
         self.train_env, self.evaluator, self.sink = train_env, evaluator, sink
         self.run_dir, self.ckpt_dir = Path(run_dir), Path(run_dir) / "ckpt"
         self.switches = list(switches)  # EnvSwitch hooks (schedules.py)
@@ -104,7 +92,6 @@ class Lane:
         self.update_credit = 0.0  # fractional updates owed (utd_ratio * frames)
         self.acc = Accumulator()
         self.info = EpisodeInfo(schedule.info_keys)  # train/<key>: per-episode env infos
-        self.rows: deque[tuple[dict, Any]] = deque()  # (row, its pending evaluation or None)
 
     def store(self, batch) -> None:
         flat = batch.reshape(-1)
@@ -113,23 +100,6 @@ class Lane:
         self.info.add(batch)
         self.counters.frames += flat.numel()
         self.counters.episodes += int(flat["next", "done"].sum())
-
-    def sync_acting(self) -> None:
-        """The policy the next batch acts with: the trained one as it is now, before the
-        updates this batch earns (so a batch acts with weights one batch of updates old)."""
-        if self.acting is not None:
-            sync_weights(self.acting, self.algo.policy)
-
-    def may_collect_ahead(self, before: int) -> bool:
-        """Whether the next batch may be collected while this one's updates and hooks run:
-        it acts with the policy (not the global RNG's random warm-up), and the hooks neither
-        switch the training env nor checkpoint it."""
-        after, episodes = self.counters.frames, self.counters.episodes
-        return (
-            after >= self.s.init_random_frames
-            and not any(sw.due(after, episodes) for sw in self.switches)
-            and not crossed(self.s.ckpt_every, before, after)
-        )
 
     def updates_due(self) -> int:
         """How many gradient updates the frames collected so far have earned now."""
@@ -152,59 +122,38 @@ class Lane:
         log = crossed(self.s.log_every, before, after)
         at_budget = log and after >= self.s.total_frames and self.s.eval_every > 0
         do_eval = crossed(self.s.eval_every, before, after) or bool(due) or at_budget
+        shown = None  # the last evaluation's return, for the progress bar
         if do_eval or log:
-            self.log_row(do_eval)  # with a switch due: the evaluation right before it
+            shown = self.log_row(do_eval)  # with a switch due: the evaluation right before it
         for switch in due:
             switch.apply()
-            self.log_row(evaluate=True)  # right after it, at the same frame count
-        shown = self.write_rows(block=False)
+            shown = self.log_row(evaluate=True)  # right after it, at the same frame count
         self.sink.progress(after - before, shown)
         if crossed(self.s.ckpt_every, before, after):
             self.save(ckpt.LAST)
 
-    def log_row(self, evaluate: bool, train: bool = True) -> None:
+    def log_row(self, evaluate: bool, train: bool = True) -> float | None:
         """One row of metrics: counters, training means since the last row (unless
         ``train`` is off: they stay for the next row), switch columns (e.g.
-        ``working_legs``) and, with ``evaluate``, the evaluation. It is written once its
-        evaluation is in (``write_rows``): at once in this process, later from an
-        evaluation process (``eval_overlap``)."""
+        ``working_legs``) and, with ``evaluate``, the evaluation. A non-finite loss is
+        written as nan, then the run stops. Returns the evaluation's mean return, if any."""
         means = {**self.acc.flush(), **self.info.flush("train")} if train else {}
         row = {**asdict(self.counters), **means}
         for switch in self.switches:
             row.update(switch.columns())
-        pending = self.evaluator.start(self.algo, self.counters) if evaluate else None
-        self.rows.append((row, pending))
-        try:
-            check_finite(means, self.counters.frames)
-        except Diverged:  # a non-finite loss is written as nan, then the run stops
-            self.write_rows(block=True)
-            raise
-
-    def write_rows(self, block: bool) -> float | None:
-        """Write the queued rows, in order, up to the first whose evaluation is still out
-        (with ``block``: all of them); the last evaluation return written, if any."""
-        shown = None
-        while self.rows:
-            row, pending = self.rows[0]
-            if pending is not None:
-                if not (block or pending.done()):
-                    break
-                row.update(pending.result())
-                shown = row["eval/return_mean"]
-            self.rows.popleft()
-            self.sink.row(row)
-        return shown
+        if evaluate:
+            row.update(self.evaluator(self.algo, self.counters))
+        self.sink.row(row)
+        check_finite(means, self.counters.frames)
+        return row.get("eval/return_mean")
 
     def final_eval(self) -> None:
         """At the budget: the final policy's evaluation, unless it was just evaluated; the
         training means stay for the next row, should the run go on."""
         if self.s.eval_every > 0 and self.evaluator.last_frames != self.counters.frames:
             self.log_row(evaluate=True, train=False)
-        self.write_rows(block=True)
 
     def state_dict(self) -> dict:
-        """Taken after every queued row is written (``save``): ``best_return`` is then the
-        best of every evaluation so far."""
         acc = self.acc
         return {
             "algo": self.algo.state_dict(),
@@ -217,26 +166,7 @@ class Lane:
             "switches": [sw.state_dict() for sw in self.switches],
             "info": self.info.state_dict(),
             "rng": ckpt.rng_state(),
-            **self.acting_state(),
         }
-
-    def acting_state(self) -> dict:
-        if self.acting is None:
-            return {}
-        weights = [t.clone() for t in acting_weights(self.acting)]
-        generator = self.acting.module.generator
-        return {"acting": {"weights": weights, "rng": generator.get_state()},
-                "pending": self.pending}  # fmt: skip
-
-    def load_acting_state(self, state: dict) -> None:
-        if self.acting is None:
-            return
-        with torch.no_grad():
-            for mine, saved in zip(acting_weights(self.acting), state["acting"]["weights"],
-                                   strict=True):  # fmt: skip
-                mine.copy_(saved)
-        self.acting.module.generator.set_state(state["acting"]["rng"])
-        self.pending = state["pending"]
 
     def load_state_dict(self, state: dict) -> None:
         self.algo.load_state_dict(state["algo"])
@@ -253,86 +183,11 @@ class Lane:
         if "info" in state:
             self.info.load_state_dict(state["info"], open_episodes=restored)
         ckpt.set_rng_state(state["rng"])
-        self.load_acting_state(state)
 
     def save(self, name: str) -> None:
-        self.write_rows(block=True)  # nothing of what the checkpoint covers is left out
         state = self.state_dict()
         check_finite(state["algo"], self.counters.frames)  # keep the last finite checkpoint
         ckpt.save_atomic(state, self.ckpt_dir / name, keep_previous=name == ckpt.LAST)
-
-
-def _collect(source):
-    """The collector's next batch, in the collecting thread: its exploration mode is that
-    thread's own, so an evaluation in the loop's thread stays deterministic meanwhile."""
-    with set_exploration_type(ExplorationType.RANDOM, thread_local=True):
-        return _lagged_batch(source)
-
-
-def _lagged_batch(source):
-    """The lagged collector's next batch, its forwards on one torch thread wherever it is
-    collected (the collecting thread or the loop's), so both give the same numbers. At the
-    loop's count, the collecting thread's first op started a second team of OpenMP workers
-    beside the update's, and the run went at about half the rate it goes on one thread
-    (Reacher SAC, 2 threads, Intel Xeon)."""
-    with one_torch_thread():
-        return next(source)
-
-
-class Feed:
-    """A lane's batches for the loop: the collector's next batch when the loop asks."""
-
-    def __init__(self, lane: Lane):
-        self.source = iter(lane.collector)
-
-    def next(self):
-        return next(self.source)
-
-    def stored(self, lane: Lane, before: int, going_on) -> None:
-        """The batch is stored; its updates and hooks come next."""
-
-    def settle(self) -> None:
-        """The updates and hooks are done."""
-
-    def abandon(self) -> None:
-        """The updates or hooks failed."""
-
-    def keep(self, lane: Lane) -> None:
-        """The run stops here."""
-
-
-class LaggedFeed(Feed):
-    """``offpolicy.collect_overlap`` (K = 1): each batch acts with the policy as it was
-    before the previous batch's updates (``Lane.sync_acting``) and draws its noise from the
-    collector's own generator, so the next batch is collected in a thread while this one's
-    updates and hooks run, whenever ``may_collect_ahead`` allows; where it does not, it is
-    collected when the loop asks, to the same numbers. A stop that finds a batch collected
-    ahead leaves it in ``lane.pending`` (the checkpoint keeps it; a resume stores it first)."""
-
-    def __init__(self, lane: Lane, pool: ThreadPoolExecutor):
-        super().__init__(lane)
-        self.pool, self.future = pool, None
-        self.ahead, lane.pending = lane.pending, None
-
-    def next(self):
-        batch, self.ahead = self.ahead, None
-        return batch if batch is not None else _lagged_batch(self.source)
-
-    def stored(self, lane: Lane, before: int, going_on) -> None:
-        lane.sync_acting()
-        if lane.may_collect_ahead(before) and going_on():
-            self.future = self.pool.submit(_collect, self.source)
-
-    def settle(self) -> None:
-        if self.future is not None:
-            self.ahead, self.future = self.future.result(), None
-
-    def abandon(self) -> None:
-        if self.future is not None:  # let the thread finish first
-            self.future.cancel() or self.future.exception()
-
-    def keep(self, lane: Lane) -> None:
-        lane.pending = self.ahead  # collected, not stored
 
 
 class OffPolicyLoop:
@@ -354,50 +209,25 @@ class OffPolicyLoop:
 
     def run(self) -> str:
         """Train until the budget is spent ("done") or a stop is requested ("interrupted")."""
-        if self.counters.frames >= self.lanes[0].s.total_frames:
-            return "done"
-        with ExitStack() as stack:
-            if self.lanes[0].acting is not None:  # collect_overlap: one seed (the schema's rule)
-                pool = stack.enter_context(
-                    ThreadPoolExecutor(1, thread_name_prefix="sacrl-collect")
-                )
-                feeds = [LaggedFeed(self.lanes[0], pool)]
-            else:
-                feeds = [Feed(lane) for lane in self.lanes]
-            return self.run_feeds(feeds)
-
-    def run_feeds(self, feeds: list[Feed]) -> str:
         total = self.lanes[0].s.total_frames
+        if self.counters.frames >= total:
+            return "done"
         start = time.perf_counter() - self.counters.wall_s
-        pairs = list(zip(self.lanes, feeds, strict=True))
-
-        def going_on() -> bool:  # asked only by a feed that may collect ahead
-            return self.counters.frames < total and not self.stop_requested()
-
+        sources = [iter(lane.collector) for lane in self.lanes]
         while True:
             before = [lane.counters.frames for lane in self.lanes]
-            for (lane, feed), frames in zip(pairs, before, strict=True):
+            for lane, source in zip(self.lanes, sources, strict=True):
                 with lane.stream.active():
-                    lane.store(feed.next())
-                    feed.stored(lane, frames, going_on)
-            try:
-                self.learn()
-                wall = time.perf_counter() - start
-                for lane, frames in zip(self.lanes, before, strict=True):
-                    lane.counters.wall_s = wall
-                    with lane.stream.active():
-                        lane.hooks(frames)
-            except BaseException:
-                for feed in feeds:
-                    feed.abandon()
-                raise
-            for feed in feeds:
-                feed.settle()
+                    lane.store(next(source))
+            self.learn()
+            wall = time.perf_counter() - start
+            for lane, frames in zip(self.lanes, before, strict=True):
+                lane.counters.wall_s = wall
+                with lane.stream.active():
+                    lane.hooks(frames)
             if self.counters.frames >= total:
                 return self.finish("done")
             if self.stop_requested():
-                for lane, feed in pairs:
-                    feed.keep(lane)
                 return self.finish("interrupted")
 
     def learn(self) -> None:

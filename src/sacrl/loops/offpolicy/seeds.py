@@ -1,11 +1,11 @@
-"""``seeds_per_process=K``: seeds seed, seed+1, ..., seed+K-1 trained in one process.
+"""``runtime.seeds_per_process=K``: seeds seed, seed+1, ..., seed+K-1 trained in one process.
 
 Each seed is a lane of the off-policy loop with its own envs, collector, replay buffer,
 evaluation, metrics file, checkpoints and RNG stream, in its own run folder ``seed<s>/``
 under this run's folder. Only the gradient step is shared: the algorithm trains all K seeds
 in one stacked update (``algos/base.py``; a lone run is K = 1), so small networks keep the
 hardware busy. A seed's folder is what a lone run with that seed
-would write (its ``config.yaml`` says ``seed: s``, ``seeds_per_process: 1``): reports group
+would write (its ``config.yaml`` says ``seed: s``, ``runtime.seeds_per_process: 1``): reports group
 it like any run, ``sacrl.evaluate`` reads it, and it resumes alone too.
 
 RNG: every draw a seed makes (network initialisation, random warm-up actions, exploration
@@ -77,7 +77,7 @@ def _cuda_state():
 
 
 def group_seeds(cfg: DictConfig) -> list[int]:
-    return [int(cfg.seed) + i for i in range(int(cfg.seeds_per_process))]
+    return [int(cfg.seed) + i for i in range(int(cfg.runtime.seeds_per_process))]
 
 
 def seed_config(cfg: DictConfig, seed: int, first: bool) -> DictConfig:
@@ -85,7 +85,7 @@ def seed_config(cfg: DictConfig, seed: int, first: bool) -> DictConfig:
     one = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     with open_dict(one):
         one.seed = seed
-        one.seeds_per_process = 1
+        one.runtime.seeds_per_process = 1
         one.resume = None
         if not first:
             one.progress = False  # one progress bar for the group: the first seed's

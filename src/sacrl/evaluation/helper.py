@@ -1,8 +1,8 @@
-"""A second process for the evaluation's episodes (``eval_split``): the in-loop evaluation
+"""A second process for the evaluation's episodes (``runtime.eval_helper``): the evaluation
 on both cores.
 
 While the loop evaluates, training waits, and the side-by-side episodes
-(``sacrl.evaluation.lockstep_episodes``) keep one core busy. With a helper, the loop hands
+(``episodes.lockstep_episodes``) keep one core busy. With a helper, the loop hands
 the last half of them (their start states, the policy's weights and the actions it checked
 on their start observations) to a child process, steps the first half itself, and takes the
 child's episodes back in their place. Each episode's numbers are computed by itself (every
@@ -12,10 +12,10 @@ steps, and gives back None where they differ. Where the child is not ready yet (
 torch and MuJoCo when the run starts), is gone, or fails, the loop steps those episodes
 itself: nothing is lost and the numbers do not change, only the time.
 
-Measured on a 2-core Intel Xeon: an Ant evaluation (10 episodes of 1,000 steps) 1.76-1.84x
-faster (TD3: 2.98 s in one process, 1.75 s in two), a Reacher one (10 x 50 steps, 0.05 s)
-about as fast (``bench/results/eval_split_xeon.md``); so ``eval_split=auto`` leaves
-evaluations under 2,000 steps to the loop (``offpolicy/build.py``'s ``eval_helper``).
+One helper serves every evaluator of a process (a seed group's too): ``acquire`` starts it
+with the first, ``release`` closes it with the last. ``wanted`` is the ``auto`` rule: it
+pays where an evaluation is long and steps its episodes side by side
+(``bench/results/README.md`` lists the measurement).
 """
 
 from __future__ import annotations
@@ -35,16 +35,55 @@ import gymnasium as gym
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from sacrl.envs import gym_env
+from sacrl.envs.batched import batched_step
 from sacrl.envs.snapshot import restore_gym
-from sacrl.evaluation import rows_alone, step_side_by_side, time_limit
-from sacrl.loops.common import die_with_parent
+from sacrl.evaluation.episodes import rows_alone, step_side_by_side, time_limit
+from sacrl.signals import die_with_parent
+
+# ``auto`` starts the helper for evaluations of at least this many env steps (10 Ant
+# episodes are 10,000; 10 Reacher ones are 500, where it gains nothing and costs its start
+# and memory), where the run has two torch threads or more (two cores).
+AUTO_STEPS = 2000
+_SHARED: dict = {"helper": None, "users": 0}  # the process's helper and its evaluators
+CHILD = "from sacrl.evaluation.helper import main; main()"
+
+
+def wanted(setting: bool | str, env, episodes: int) -> bool:
+    """Whether an evaluation of ``episodes`` episodes on ``env`` (a ``make_env`` env) uses
+    the helper: ``true`` wherever it has two episodes or more; ``auto`` there too where the
+    run has 2+ torch threads, the env steps its episodes side by side and an evaluation is at
+    least ``AUTO_STEPS`` steps long."""
+    if setting is False or episodes < 2:
+        return False
+    if setting == "auto":
+        inner = gym_env(env)
+        return (torch.get_num_threads() >= 2 and batched_step(type(inner.unwrapped)) is not None
+                and episodes * time_limit(inner) >= AUTO_STEPS)  # fmt: skip
+    return True
+
+
+def acquire() -> EpisodeHelper:
+    """The process's helper, started by its first evaluator."""
+    if _SHARED["helper"] is None:
+        _SHARED["helper"] = EpisodeHelper()
+    _SHARED["users"] += 1
+    return _SHARED["helper"]
+
+
+def release() -> None:
+    """An evaluator is done with the helper; the last one closes it."""
+    _SHARED["users"] -= 1
+    if _SHARED["users"] <= 0 and _SHARED["helper"] is not None:
+        _SHARED["helper"].close()
+        _SHARED["helper"], _SHARED["users"] = None, 0
 
 
 class EpisodeHelper:
     """The loop's end of the child: ``ready()``, ``start(...)`` a share of an evaluation's
     episodes, ``receive()`` them, ``close()``. One evaluation at a time.
 
-    The child is ``python -m sacrl.loops.eval_split``, not a multiprocessing child: those
+    The child is ``python -c CHILD`` (``main`` here), not a multiprocessing child: those
     import the script that started the run again (``spawn``), and a script without an
     ``if __name__ == "__main__":`` guard would start a second run there. It runs in a
     session of its own, so a Ctrl-C to the terminal reaches the run alone (which closes it),
@@ -55,7 +94,7 @@ class EpisodeHelper:
         src = str(Path(__file__).resolve().parents[2])  # sacrl's folder: importable there
         path = os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "sacrl.loops.eval_split", str(theirs.fileno()),
+            [sys.executable, "-c", CHILD, str(theirs.fileno()),
              str(os.getpid())],
             pass_fds=[theirs.fileno()], stdin=subprocess.DEVNULL, start_new_session=True,
             env={**os.environ, "PYTHONPATH": path},
@@ -110,7 +149,7 @@ class EpisodeHelper:
     def _drop(self, why: str) -> None:
         if not self.gone:
             warnings.warn(
-                f"eval_split: the evaluation's helper process is dropped ({why}); this "
+                f"runtime.eval_helper: the evaluation's helper process is dropped ({why}); this "
                 "process steps every episode from now on (the same numbers)",
                 RuntimeWarning,
                 stacklevel=3,
@@ -174,5 +213,6 @@ def share(copies: list, spec, act, snapshots, obs, alone, keys):
         return step_side_by_side(mine, obs, act, keys, time_limit(mine[0]))
 
 
-if __name__ == "__main__":  # the helper process: python -m sacrl.loops.eval_split FD PID
+def main() -> None:
+    """The helper process: ``python -c CHILD FD PID``."""
     serve(Connection(int(sys.argv[1])), int(sys.argv[2]))

@@ -1,9 +1,7 @@
-"""Deterministic evaluation: M episodes of the policy's mean action on a separate env.
-
-Also the per-episode reduction of env infos (``env.info_keys``), shared by the evaluation
-rows (``eval/<key>``) and the training rows (``train/<key>``). The command line that looks
-at a trained policy is ``sacrl.evaluate``.
-"""
+"""How an evaluation's episodes run, and their statistics: M episodes of the policy's mean
+action on a separate env, through TorchRL (``rollout_episode``), straight on the gymnasium
+env under it (``direct_episode``), or side by side (``lockstep_episodes``), part of them in
+a helper process (``helper.py``); every way gives the same numbers."""
 
 from __future__ import annotations
 
@@ -18,77 +16,14 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import DoubleToFloat, GymEnv, RewardSum, StepCounter
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from sacrl.envs import gym_env as gym_env_of
 from sacrl.envs.batched import batched_step
 from sacrl.envs.snapshot import restore_gym, snapshot_gym
+from sacrl.evaluation.info import EpisodeInfo
 from sacrl.threads import one_torch_thread
 
 MAX_EPISODE_STEPS = 100_000  # a safety net; episodes end through the env's own time limit
 _COPIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # gym env -> its copies
-REDUCTIONS = ("max", "min", "last")  # over the steps of one episode
-
-
-class EpisodeInfo:
-    """Per-episode values of info keys over a stream of collector batches.
-
-    ``max``/``min`` reduce over the episode's steps, ``last`` takes its final step. An
-    episode can span batches, so the running value of each env's open episode carries over
-    (and is saved with the loop for an exact resume).
-    """
-
-    def __init__(self, reductions: Mapping[str, str]):
-        self.reductions = dict(reductions)
-        self.carry: dict[str, torch.Tensor] = {}  # [envs], NaN = nothing open
-        self.finished: dict[str, list[torch.Tensor]] = {k: [] for k in self.reductions}
-
-    def add(self, batch: TensorDictBase) -> None:
-        """``batch``: [time] or [envs, time], as a collector or a rollout returns it."""
-        if not self.reductions:
-            return
-        batch = batch if batch.ndim == 2 else batch.unsqueeze(0)
-        done = batch["next", "done"].reshape(batch.shape)
-        for key, how in self.reductions.items():
-            values = batch["next", key].reshape(batch.shape).float()
-            if how == "last":
-                self.finished[key].append(values[done])
-            else:
-                self._reduce(key, how, values, done)
-
-    def _reduce(self, key: str, how: str, values: torch.Tensor, done: torch.Tensor) -> None:
-        """Segmented max/min: episode j of env n is segment j of row n, one scatter for all."""
-        n, t = values.shape
-        seg = done.long().cumsum(1) - done.long()  # the step that ends an episode belongs to it
-        ids = (seg + torch.arange(n).unsqueeze(1) * (t + 1)).flatten()
-        out = torch.full((n * (t + 1),), float("nan"))
-        out = out.scatter_reduce(0, ids, values.flatten(), "a" + how, include_self=False)
-        out = out.view(n, t + 1)
-        merge = torch.fmax if how == "max" else torch.fmin  # fmax/fmin skip NaN
-        carry = self.carry.get(key, torch.full((n,), float("nan")))
-        out[:, 0] = merge(out[:, 0], carry)
-        ends = done.sum(1)
-        self.finished[key].append(out[torch.arange(t + 1).unsqueeze(0) < ends.unsqueeze(1)])
-        self.carry[key] = out[torch.arange(n), ends]
-
-    def flush(self, prefix: str, maxima: bool = False) -> dict[str, float]:
-        """``prefix/key``: the mean over episodes finished since the last flush; with
-        ``maxima``, also ``prefix/key_max``, the best episode, for keys reduced by max."""
-        row = {}
-        for key, parts in self.finished.items():
-            values = torch.cat(parts) if parts else torch.empty(0)
-            if values.numel():
-                row[f"{prefix}/{key}"] = values.double().mean().item()
-                if maxima and self.reductions[key] == "max":
-                    row[f"{prefix}/{key}_max"] = values.max().item()
-            parts.clear()
-        return row
-
-    def state_dict(self) -> dict:
-        finished = {k: list(v) for k, v in self.finished.items()}
-        return {"carry": dict(self.carry), "finished": finished}
-
-    def load_state_dict(self, state: dict, open_episodes: bool = True) -> None:
-        """``open_episodes=False``: the env starts new episodes, drop the running values."""
-        self.carry = dict(state["carry"]) if open_episodes else {}
-        self.finished = {k: list(state["finished"].get(k, [])) for k in self.reductions}
 
 
 @torch.no_grad()
@@ -107,13 +42,13 @@ def evaluate(env, policy, episodes: int, seed: int, info_keys: Mapping[str, str]
     other pair goes through ``env.rollout``.
 
     The policy runs on one torch thread (``one_torch_thread``), so the numbers do not
-    depend on the run's ``threads`` nor on ``eval_overlap`` (its thread and its process
-    evaluate on one thread too). At two threads MKL rounded a batch of rows and each row
+    depend on the run's ``runtime.threads`` (the helper process runs on one too). At two
+    threads MKL rounded a batch of rows and each row
     alone differently (TD3's 400-300 actor on an Intel Xeon: 1e-8 apart), so the episodes
     declined to run side by side and took 0.46 ms a step on Ant instead of 0.29.
 
     ``helper``: a second process that steps part of the side-by-side episodes meanwhile
-    (``sacrl.loops.eval_split.EpisodeHelper``; the same numbers, as each row is computed
+    (``helper.EpisodeHelper``; the same numbers, as each row is computed
     alone); None, or a helper that is not ready, leaves every episode to this process.
     """
     keys = dict(info_keys or {})
@@ -171,7 +106,7 @@ def direct_episode(env, policy, keys: list[str]) -> tuple[float, int, TensorDict
     """``rollout_episode`` on the gymnasium env under ``env``, without TorchRL's per-step
     tensordicts: the same reset, float32 observations, actions, float32 rewards summed in
     float32 and step infos read as float32 (``ScalarInfoReader``), so the same numbers."""
-    gym_env, act = env.base_env._env, policy.module
+    gym_env, act = gym_env_of(env), policy.module
     obs, _ = gym_env.reset()
     total, dones, values = np.float32(0.0), [], {k: [] for k in keys}
     for _ in range(MAX_EPISODE_STEPS):
@@ -203,7 +138,7 @@ def lockstep_episodes(env, policy, episodes: int, keys: list[str], helper=None):
     ready ``helper`` takes the last ``episodes // 2`` of them (their start states and the
     actions checked here) and steps them in its process while this one steps the rest; where
     it gives none back, this process steps them too."""
-    gym_env, act = env.base_env._env, policy.module
+    gym_env, act = gym_env_of(env), policy.module
     step_many = batched_step(type(gym_env.unwrapped))
     if episodes < 2 or step_many is None or not hasattr(act, "deterministic_rows"):
         return None

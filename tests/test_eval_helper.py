@@ -1,4 +1,4 @@
-"""``eval_split``: the in-loop evaluation shares its side-by-side episodes with a second
+"""``runtime.eval_helper``: the evaluation shares its side-by-side episodes with a second
 process. Every statistic and info key is the one-process evaluation's, bit for bit, whether
 the helper steps its share, declines it, fails or is gone; a run's rows are the same with and
 without it."""
@@ -16,12 +16,11 @@ import pytest
 import torch
 from hydra.utils import instantiate
 
-from sacrl import evaluation
 from sacrl.algos import SeedView
 from sacrl.envs import make_env
-from sacrl.evaluation import evaluate
-from sacrl.loops.eval_split import EpisodeHelper
-from sacrl.loops.offpolicy import build
+from sacrl.evaluation import episodes, evaluate
+from sacrl.evaluation import helper as helper_module
+from sacrl.evaluation.helper import EpisodeHelper
 from sacrl.run import train
 from tests.conftest import make_cfg
 from tests.helpers import rows
@@ -126,7 +125,7 @@ def test_an_answer_never_taken_does_not_reach_the_next_evaluation(monkeypatch, h
         raise RuntimeError("raised mid-evaluation")
 
     with monkeypatch.context() as m:  # the loop's own share of the episodes raises
-        m.setattr(evaluation, "step_side_by_side", fail)
+        m.setattr(episodes, "step_side_by_side", fail)
         with pytest.raises(RuntimeError, match="raised mid-evaluation"):
             evaluate(other, policy, episodes=4, seed=9, helper=helper)
     assert helper.owed  # its answer is still on its way
@@ -149,7 +148,7 @@ def test_a_helper_that_died_leaves_the_numbers_as_they_were(recwarn):
         assert evaluate(env, policy, episodes=4, seed=5, helper=helper) == alone
         assert helper.gone and not helper.ready()
         assert evaluate(env, policy, episodes=4, seed=5, helper=helper) == alone
-        dropped = [w for w in recwarn.list if "eval_split" in str(w.message)]
+        dropped = [w for w in recwarn.list if "eval_helper" in str(w.message)]
         assert len(dropped) == 1
     finally:
         helper.close()
@@ -172,66 +171,71 @@ def test_a_helper_not_ready_yet_is_not_waited_for():
 def test_a_run_writes_the_same_rows_with_and_without_the_helper(tmp_path, monkeypatch):
     """A whole run (evaluations at 150 and 300 frames): every row the same, and the helper
     (started ready here: a run does not wait for its child) took its share of each."""
-    common = ["algo=td3", "env=ant", "env.max_episode_steps=60", "eval_episodes=4"]
-    train(make_cfg(*common, "eval_split=false"), tmp_path / "one")
+    common = ["algo=td3", "env=ant", "env.max_episode_steps=60", "eval.episodes=4"]
+    train(make_cfg(*common, "runtime.eval_helper=false"), tmp_path / "one")
     ready = EpisodeHelper()
     while not ready.ready():
         time.sleep(0.05)
-    monkeypatch.setattr(build, "eval_helper", lambda cfg, env: ready)
+    monkeypatch.setattr(helper_module, "EpisodeHelper", lambda: ready)
     got = shares(monkeypatch, ready)
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # the helper was never dropped
-        train(make_cfg(*common, "eval_split=true"), tmp_path / "two")
+        train(make_cfg(*common, "runtime.eval_helper=true"), tmp_path / "two")
     assert rows(tmp_path / "two") == rows(tmp_path / "one")
     assert len(got) == 2 and all(len(share) == 2 for share in got)  # 2 of 4 episodes each
     assert ready.proc.poll() is not None  # the run closed it
 
 
 def test_a_seed_group_shares_one_helper(tmp_path, monkeypatch):
-    """seeds_per_process=2: one helper for both seeds' evaluations, each seed's rows as
-    without it."""
-    common = ["algo=td3", "env=ant", "env.max_episode_steps=60", "eval_episodes=4",
-              "seeds_per_process=2"]  # fmt: skip
-    train(make_cfg(*common, "eval_split=false"), tmp_path / "one")
+    """runtime.seeds_per_process=2: one helper for both seeds' evaluations, each seed's rows
+    as without it."""
+    common = ["algo=td3", "env=ant", "env.max_episode_steps=60", "eval.episodes=4",
+              "runtime.seeds_per_process=2"]  # fmt: skip
+    train(make_cfg(*common, "runtime.eval_helper=false"), tmp_path / "one")
     ready, made = EpisodeHelper(), []
     while not ready.ready():
         time.sleep(0.05)
-    monkeypatch.setattr(build, "eval_helper", lambda cfg, env: made.append(cfg.seed) or ready)
+    monkeypatch.setattr(helper_module, "EpisodeHelper", lambda: made.append(1) or ready)
     got = shares(monkeypatch, ready)
-    train(make_cfg(*common, "eval_split=true"), tmp_path / "two")
+    train(make_cfg(*common, "runtime.eval_helper=true"), tmp_path / "two")
     for seed in ("seed0", "seed1"):
         assert rows(tmp_path / "two" / seed) == rows(tmp_path / "one" / seed)
-    assert made == [0]  # made once, by the first seed's lane
+    assert made == [1]  # made once, by the first seed's evaluator
+    assert ready.proc.poll() is not None  # the last evaluator closed it
     assert len(got) == 4 and all(got)  # 2 evaluations of each seed, each shared
 
 
 @pytest.mark.parametrize(
-    "overrides, wanted",
+    "env_name, setting, threads, episodes, wanted",
     [
-        (["env=ant", "eval_split=auto", "threads=1"], False),  # one core: it would share it
-        (["env=ant", "eval_split=auto", "threads=2"], True),  # 10 x 1000 steps
-        (["env=stairs", "eval_split=auto", "threads=2"], True),
-        (["env=reacher", "eval_split=auto", "threads=2"], False),  # 10 x 50: 0.05 s
-        (["env=ant", "env.max_episode_steps=150", "eval_split=auto", "threads=2"], False),
-        (["env=reacher", "eval_split=true", "threads=1"], True),
-        (["env=ant", "eval_split=false", "threads=2"], False),
-        (["env=ant", "eval_split=true", "eval_overlap=thread"], False),  # beside training
-        (["env=ant", "eval_split=true", "eval_episodes=1"], False),
-        (["env=ant", "eval_split=true", "eval_every=0"], False),
+        ("ant", "auto", 1, 10, False),  # one core: it would share it
+        ("ant", "auto", 2, 10, True),  # 10 x 1000 steps
+        ("stairs", "auto", 2, 10, True),
+        ("reacher", "auto", 2, 10, False),  # 10 x 50 steps: 0.05 s
+        ("reacher", True, 1, 10, True),
+        ("ant", False, 2, 10, False),
+        ("ant", True, 2, 1, False),  # nothing to share
     ],
 )
-def test_when_the_run_starts_a_helper(monkeypatch, overrides, wanted):
-    monkeypatch.setattr(build, "EpisodeHelper", lambda: "a helper")
-    given = any(o.startswith("eval_episodes=") for o in overrides)
-    cfg = make_cfg(*overrides, *([] if given else ["eval_episodes=10"]), tiny=False)
-    env = make_env(cfg.env, seed=0)
+def test_when_an_evaluation_uses_the_helper(env_name, setting, threads, episodes, wanted):
+    env = make_env(make_cfg(f"env={env_name}", tiny=False).env, seed=0)
     before = torch.get_num_threads()
     try:
-        torch.set_num_threads(int(cfg.threads or 1))
-        assert (build.eval_helper(cfg, env) is not None) == wanted
+        torch.set_num_threads(threads)
+        assert helper_module.wanted(setting, env, episodes) == wanted
     finally:
         torch.set_num_threads(before)
         env.close()
+
+
+def test_a_run_that_never_evaluates_starts_no_helper(tmp_path, monkeypatch):
+    def refuse():
+        raise AssertionError("a helper was started")
+
+    monkeypatch.setattr(helper_module, "EpisodeHelper", refuse)
+    cfg = make_cfg("env=ant", "env.max_episode_steps=60", "eval.every=0",
+                   "runtime.eval_helper=true")  # fmt: skip
+    assert train(cfg, tmp_path / "run")["status"] == "done"
 
 
 SCRIPT = """
@@ -252,19 +256,20 @@ def test_a_script_without_a_main_guard_trains_once(tmp_path):
     a script that trains at import (no ``if __name__ == "__main__":``) trains once, and the
     helper did not fail."""
     (tmp_path / "script.py").write_text(SCRIPT)
-    tiny = ["total_frames=1500", "offpolicy.init_random_frames=100", "eval_every=500",
-            "offpolicy.batch_size=32", "algo.hidden_sizes=[32,32]", "threads=1", "eval_episodes=2",
-            "progress=false", "algo=td3", "env=reacher", "eval_split=true"]  # fmt: skip
+    tiny = ["total_frames=1500", "offpolicy.init_random_frames=100", "eval.every=500",
+            "offpolicy.batch_size=32", "algo.hidden_sizes=[32,32]", "runtime.threads=1",
+            "eval.episodes=2", "progress=false", "algo=td3", "env=reacher",
+            "runtime.eval_helper=true"]  # fmt: skip
     out = subprocess.run([sys.executable, "script.py", *tiny], cwd=tmp_path, capture_output=True,
                          text=True, timeout=600)  # fmt: skip
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.count("trained") == 1
     assert len(list((tmp_path / "runs").iterdir())) == 1  # one run, no second one
-    assert "eval_split" not in out.stderr  # the helper was not dropped
+    assert "eval_helper" not in out.stderr  # the helper was not dropped
 
 
 def helpers_of(pid: int) -> list[int]:
-    """The pids of the eval_split helpers whose parent is ``pid``."""
+    """The pids of the evaluation helpers whose parent is ``pid``."""
     found = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -274,7 +279,7 @@ def helpers_of(pid: int) -> list[int]:
             ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
         except (OSError, ValueError, IndexError):
             continue
-        if ppid == pid and b"sacrl.loops.eval_split" in cmdline:
+        if ppid == pid and any(b"sacrl.evaluation.helper" in part for part in cmdline):
             found.append(int(entry.name))
     return found
 
@@ -303,8 +308,8 @@ def test_a_stopped_run_leaves_no_helper_behind(tmp_path, how):
     out."""
     run_dir = tmp_path / "run"
     args = ["algo=td3", "env=reacher", "total_frames=200000", "offpolicy.init_random_frames=100",
-            "offpolicy.batch_size=32", "algo.hidden_sizes=[32,32]", "threads=1",
-            "eval_split=true", "progress=false", f"hydra.run.dir={run_dir}"]  # fmt: skip
+            "offpolicy.batch_size=32", "algo.hidden_sizes=[32,32]", "runtime.threads=1",
+            "runtime.eval_helper=true", "progress=false", f"hydra.run.dir={run_dir}"]  # fmt: skip
     proc = subprocess.Popen([sys.executable, "-m", "sacrl", *args], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
     try:
