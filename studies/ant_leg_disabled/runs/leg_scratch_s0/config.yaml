@@ -13,7 +13,6 @@ algo:
   alpha_init: 1.0
   learn_alpha: true
   target_entropy: auto
-  compile: false
   precision: fp32
 env:
   name: ant_3leg
@@ -30,28 +29,29 @@ env:
     working_legs: last
 logger:
   csv: {}
+runtime:
+  device: cpu
+  threads: 1
+  seeds_per_process: 1
+  env_workers: 1
+  eval_helper: false
 seed: 0
-device: cpu
-threads: 1
-seeds_per_process: 1
 total_frames: 300000
-log_every: 1000
-eval_every: 5000
-eval_episodes: 10
-eval_video: false
-video_size:
-- 320
-- 240
-eval_overlap: false
 ckpt_every: 10000
+eval:
+  every: 5000
+  episodes: 10
+  video: false
+  video_size:
+  - 320
+  - 240
 offpolicy:
+  log_every: 1000
   init_random_frames: 10000
   frames_per_batch: 50
   utd_ratio: 1.0
   batch_size: 256
   buffer_size: 1000000
-  env_workers: 1
-  collect_overlap: false
 progress: false
 resume: null
 init_from: null

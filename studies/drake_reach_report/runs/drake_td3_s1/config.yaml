@@ -40,26 +40,29 @@ env:
     mean_distance: last
 logger:
   csv: {}
+runtime:
+  device: cpu
+  threads: 1
+  seeds_per_process: 1
+  env_workers: 1
+  eval_helper: false
 seed: 1
-device: cpu
-threads: 1
-seeds_per_process: 1
 total_frames: 10000
-log_every: 1000
-eval_every: 2000
-eval_episodes: 20
-eval_video: false
-video_size:
-- 320
-- 240
 ckpt_every: 10000
+eval:
+  every: 2000
+  episodes: 20
+  video: false
+  video_size:
+  - 320
+  - 240
 offpolicy:
+  log_every: 1000
   init_random_frames: 1000
   frames_per_batch: 50
   utd_ratio: 1.0
   batch_size: 100
   buffer_size: 100000
-  env_workers: 1
 progress: false
 resume: null
 init_from: null

@@ -57,28 +57,28 @@ env:
     torso_spread: last
 logger:
   csv: {}
+runtime:
+  device: cpu
+  threads: 1
+  seeds_per_process: 1
+  env_workers: 1
+  eval_helper: false
 seed: 42
-device: cpu
-threads: 1
-seeds_per_process: 1
 total_frames: 23254593
-log_every: 1000
-eval_every: 2500
-eval_episodes: 10
-eval_video: false
-video_size:
-- 320
-- 240
-eval_overlap: false
 ckpt_every: 50000
+eval:
+  episodes: 10
+  video: false
+  video_size:
+  - 320
+  - 240
 offpolicy:
+  log_every: 1000
   init_random_frames: 1000
   frames_per_batch: 50
   utd_ratio: 1.0
   batch_size: 256
   buffer_size: 1000000
-  env_workers: 1
-  collect_overlap: false
 progress: false
 resume: null
 init_from: null
