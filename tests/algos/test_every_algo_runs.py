@@ -43,7 +43,7 @@ def test_es_tiny_job_runs(env, tmp_path):
         "algo=es",
         f"env={env}",
         "algo.population=4",
-        "eval.every=600",
+        "eval.every=80",  # a generation is at most 4 x 20 frames
         "env.max_episode_steps=20",
         "total_frames=160",
         "eval.episodes=1",
@@ -53,7 +53,7 @@ def test_es_tiny_job_runs(env, tmp_path):
     with open(tmp_path / "metrics.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert int(rows[-1]["frames"]) == summary["frames"] and rows[-1]["train/fitness_mean"]
-    assert rows[1]["eval/return_mean"] and float(rows[1]["train/update_norm"]) > 0
+    assert any(r["eval/return_mean"] for r in rows) and float(rows[1]["train/update_norm"]) > 0
     assert [int(r["generation"]) for r in rows] == list(range(1, len(rows) + 1))
 
 
