@@ -10,9 +10,9 @@ import torch
 from hydra.utils import instantiate
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from sacrl import evaluation
 from sacrl.algos import SeedView
 from sacrl.envs import call_unwrapped, make_env
+from sacrl.evaluation import episodes as evaluation
 from sacrl.evaluation import evaluate
 from sacrl.evaluation.episodes import steps_directly
 from tests.conftest import make_cfg

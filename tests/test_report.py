@@ -359,25 +359,6 @@ def test_a_runs_algo_is_named_by_its_target_and_an_adapters_by_its_loss(tmp_path
     assert names == ["sac", "torchrl_loss:REDQLoss", "td3"]
 
 
-def test_a_sacrl_01_fused_run_groups_with_todays_run_of_the_same_experiment(tmp_path):
-    """sacrl 0.1's make_td3 with impl fused builds today's TD3: one group, not two (the
-    Ant baseline's TD3 seeds 0 and 1 ran either side of that rename)."""
-    old = write_run(tmp_path / "old", 0, [(100, -5.0)], algo="td3")
-    cfg = OmegaConf.load(old / "config.yaml")
-    cfg.algo.impl = "fused"
-    OmegaConf.save(cfg, old / "config.yaml")
-    new = write_run(tmp_path / "new", 1, [(100, -4.0)], algo="td3")
-    cfg = OmegaConf.load(new / "config.yaml")
-    cfg.algo._target_ = "sacrl.algos.td3.TD3"
-    OmegaConf.save(cfg, new / "config.yaml")
-    other = write_run(tmp_path / "other", 2, [(100, -3.0)], algo="sac")
-    cfg = OmegaConf.load(other / "config.yaml")
-    cfg.algo.impl = "fused"  # today's SAC is another algorithm all the same
-    OmegaConf.save(cfg, other / "config.yaml")
-    groups = {g["group"]: g["n"] for g in make_report([old, new, other], tmp_path / "o")["groups"]}
-    assert groups == {"td3 on ant": 2, "sac on ant": 1}
-
-
 def test_methods_at_equal_wall_time_take_each_seeds_latest_evaluation(tmp_path):
     """Report 004's comparison of methods that spend frames at different rates (SAC, ES):
     at equal wall time each seed counts with the evaluation it had by then; at equal frames

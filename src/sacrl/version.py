@@ -55,7 +55,7 @@ def check_resumable(run_dir: Path) -> None:
     if written is None:
         raise ConfigError(
             f"resume={run_dir} is invalid: it has no {STAMP}, so it was written before sacrl "
-            f"0.3 (this is {__version__}); resume it with the sacrl that wrote it"
+            f"0.3 (this is sacrl {__version__}); resume it with the sacrl that wrote it"
         )
     if not isinstance(written, str) or minor(written) != minor(__version__):
         raise ConfigError(
