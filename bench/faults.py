@@ -77,6 +77,13 @@ def params(run: Path):
     return torch.cat(out)
 
 
+def run_status_of(run: Path) -> str | None:
+    try:
+        return json.loads((run / "status.json").read_text()).get("status")
+    except (OSError, ValueError):
+        return None
+
+
 def evals(run: Path) -> list[tuple[str, str]]:
     import csv
 
@@ -316,13 +323,327 @@ def disk_full(tmp: Path) -> tuple[bool, str]:
         out = sacrl(*TINY, "offpolicy.buffer_size=100000", "total_frames=20000",
                     f"hydra.run.dir={run}", cwd=tmp)  # fmt: skip
         partial = list(run.rglob("*.tmp"))
-        ok = out.returncode == 1 and one_line(out) and not partial
-        return (
-            ok,
-            f"exit {out.returncode}, partial files {len(partial)}: {out.stderr.strip()[-100:]}",
-        )  # noqa: E501
+        status = run_status_of(run)
+        ok = out.returncode == 1 and one_line(out) and not partial and status == "failed"
+        return ok, (f"exit {out.returncode}, partial files {len(partial)}, status {status}: "
+                    f"{out.stderr.strip()[-100:]}")  # fmt: skip
     finally:
         subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+def _copy_of_reference(tmp: Path, name: str) -> Path:
+    import shutil
+
+    run = tmp / name
+    shutil.copytree(reference(tmp), run)
+    return run
+
+
+def _unchanged(run: Path, *names: str):
+    """A snapshot of files, to tell later whether a refused command changed any."""
+    return {n: (run / n).read_bytes() if (run / n).exists() else None for n in names}
+
+
+def _evaluate(run: Path, *args: str):
+    return subprocess.run([sys.executable, "-m", "sacrl.evaluate", str(run), *args],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+
+
+def _report(run: Path, out: Path):
+    return subprocess.run([sys.executable, "-m", "sacrl.report", str(run), "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+
+
+_SHELL_PICKLE = (
+    "import os, sys, torch\n"
+    "from sacrl import checkpoint as ckpt\n"
+    "class Shell:\n"
+    "    def __reduce__(self):\n"
+    "        return os.system, ('touch ' + sys.argv[2],)\n"
+    "for n in ('last.pt', 'best.pt', 'prev.pt'):\n"
+    "    ckpt.save_atomic({'algo': Shell(), 'counters': {'frames': 1}}, sys.argv[1] + '/' + n)\n"
+)
+
+
+@case(
+    "a checkpoint crafted to run a shell command (valid checksum), dropped into a run folder",
+    "resume=, init_from=, sacrl.evaluate: one line, exit 2; sacrl.report: nothing runs",
+)  # noqa: E501
+def crafted_checkpoint(tmp: Path) -> tuple[bool, str]:
+    run, marker = _copy_of_reference(tmp, "crafted_ckpt"), tmp / "crafted_ckpt_ran"
+    subprocess.run([sys.executable, "-c", _SHELL_PICKLE, str(run / "ckpt"), str(marker)],
+                   check=True)  # fmt: skip
+    outs = [sacrl(f"resume={run}", "total_frames=900", cwd=tmp),
+            sacrl(*TINY, f"init_from={run}", f"hydra.run.dir={tmp / 'crafted_init'}", cwd=tmp),
+            _evaluate(run), _evaluate(run, "ckpt=best")]  # fmt: skip
+    _report(run, tmp / "crafted_report")
+    refused = [o.returncode == 2 and one_line(o) and "not a sacrl checkpoint" in o.stderr
+               for o in outs]  # fmt: skip
+    ok = all(refused) and not marker.exists()
+    return ok, f"refused in one line: {refused}; the command ran: {marker.exists()}"
+
+
+@case(
+    "config.yaml naming _target_: os.system (or a !!python tag)",
+    "resume= and sacrl.evaluate: one line naming the file, exit 2; nothing runs",
+)
+def crafted_config(tmp: Path) -> tuple[bool, str]:
+    marker, seen = tmp / "crafted_cfg_ran", []
+    for how in ("target", "tag"):
+        run = _copy_of_reference(tmp, f"crafted_cfg_{how}")
+        text = (run / "config.yaml").read_text()
+        if how == "target":
+            text = text.replace("algo:\n", f"algo:\n  _args_: ['touch {marker}']\n", 1)
+            text = text.replace("_target_: sacrl.algos.sac.SAC", "_target_: os.system", 1)
+        else:
+            text = f"algo: !!python/object/apply:os.system ['touch {marker}']\n" + text
+        (run / "config.yaml").write_text(text)
+        for out in (sacrl(f"resume={run}", "total_frames=900", cwd=tmp), _evaluate(run)):
+            seen.append(out.returncode == 2 and one_line(out) and "config.yaml" in out.stderr)
+        _report(run, tmp / f"crafted_cfg_{how}_report")
+    return all(seen) and not marker.exists(), f"refused: {seen}; ran: {marker.exists()}"
+
+
+@case(
+    "metrics.csv deleted / emptied / header only, checkpoint intact; then resume",
+    "one line, exit 2, the folder unchanged",
+)
+def lost_metrics(tmp: Path) -> tuple[bool, str]:
+    seen = []
+    for how in ("deleted", "emptied", "header"):
+        run = _copy_of_reference(tmp, f"metrics_{how}")
+        metrics = run / "metrics.csv"
+        header = metrics.read_text().splitlines()[0] + "\n"
+        metrics.unlink() if how == "deleted" else metrics.write_text(
+            "" if how == "emptied" else header
+        )
+        before = _unchanged(run, "metrics.csv", "status.json", "config.yaml")
+        out = sacrl(f"resume={run}", "total_frames=900", cwd=tmp)
+        same = _unchanged(run, "metrics.csv", "status.json", "config.yaml") == before
+        seen.append(out.returncode == 2 and one_line(out) and "metrics.csv" in out.stderr
+                    and same and not (run / "resumes.jsonl").exists())  # fmt: skip
+    return all(seen), f"refused, unchanged: {seen}"
+
+
+@case(
+    "config.yaml edited by hand (seed: 5; algo.lr: 0.001), then resume",
+    "one line naming the key and the checkpoint's value, exit 2, unchanged",
+)
+def edited_config(tmp: Path) -> tuple[bool, str]:
+    seen = []
+    for old, new, key in (("seed: 0", "seed: 5", "seed"), ("lr: 0.0003", "lr: 0.001", "lr")):
+        run = _copy_of_reference(tmp, f"edited_{key}")
+        text = (run / "config.yaml").read_text()
+        (run / "config.yaml").write_text(text.replace(old, new, 1))
+        before = _unchanged(run, "metrics.csv", "status.json", "config.yaml")
+        out = sacrl(f"resume={run}", "total_frames=900", cwd=tmp)
+        same = _unchanged(run, "metrics.csv", "status.json", "config.yaml") == before
+        seen.append(out.returncode == 2 and one_line(out) and "was trained with" in out.stderr
+                    and key in out.stderr and same)  # fmt: skip
+    return all(seen), f"refused, unchanged: {seen}"
+
+
+@case(
+    "config.yaml deleted after an extending resume (.hydra/ says the old budget)",
+    "one line, exit 2; the stale .hydra copy is not used",
+)
+def deleted_config(tmp: Path) -> tuple[bool, str]:
+    run = tmp / "deleted_cfg"
+    sacrl(*TINY, f"hydra.run.dir={run}", cwd=tmp)
+    sacrl(f"resume={run}", "total_frames=800", cwd=tmp)
+    (run / "config.yaml").unlink()
+    out = sacrl(f"resume={run}", cwd=tmp)
+    ok = out.returncode == 2 and one_line(out) and not (run / "config.yaml").exists()
+    return ok, f"exit {out.returncode}: {out.stderr.strip()[-110:]}"
+
+
+@case(
+    "a new run refused because its folder holds a run",
+    "that folder's .hydra/ untouched",
+)
+def refused_hydra(tmp: Path) -> tuple[bool, str]:
+    run = _copy_of_reference(tmp, "refused_hydra")
+    before = {p.name: p.read_bytes() for p in (run / ".hydra").iterdir()}
+    out = sacrl(*TINY, "seed=3", f"hydra.run.dir={run}", cwd=tmp)
+    after = {p.name: p.read_bytes() for p in (run / ".hydra").iterdir()}
+    return out.returncode == 2 and before == after, f"exit {out.returncode}, .hydra same: {before == after}"  # noqa: E501
+
+
+@case(
+    "sacrl.report on a run whose metrics.csv was cut short (status.json: done)",
+    "the run is listed as unfinished, with its last frame",
+)
+def report_cut(tmp: Path) -> tuple[bool, str]:
+    run = _copy_of_reference(tmp, "report_cut")
+    lines = (run / "metrics.csv").read_text().splitlines(keepends=True)
+    (run / "metrics.csv").write_text("".join(lines[:3]))
+    _report(run, tmp / "report_cut_out")
+    text = (tmp / "report_cut_out" / "report.md").read_text()
+    ok = "cut short" in text and f"frame {lines[2].split(',')[0]}" in text
+    return ok, "listed as cut short with its last frame" if ok else text[-200:]
+
+
+@case(
+    "SIGTERM, then Ctrl-C, to a sequential grid (-m seed=0,1,2)",
+    "exit 3, the remaining jobs not started, the sweep's grid.json says so",
+)
+def grid_stop(tmp: Path) -> tuple[bool, str]:
+    seen = []
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        sweep = tmp / f"grid_stop_{sig.name}"
+        proc = sacrl("-m", "seed=0,1,2", *TINY, "total_frames=200000", "ckpt_every=0",
+                     f"hydra.sweep.dir={sweep}", cwd=tmp, wait=False)  # fmt: skip
+        wait_for(sweep / "0" / "metrics.csv")
+        proc.send_signal(sig)
+        proc.communicate(timeout=120)
+        jobs = json.loads((sweep / "grid.json").read_text())["jobs"]
+        states = [j["status"] for j in jobs]
+        seen.append(proc.returncode == 3 and states == ["interrupted", "not started", "not started"]
+                    and not (sweep / "1").exists())  # fmt: skip
+    return all(seen), f"stopped as one: {seen}"
+
+
+@case(
+    "a grid with a failed job and one with a diverged job",
+    "exit 1 and 4; grid.md lists job, overrides, status, final eval",
+)
+def grid_failed(tmp: Path) -> tuple[bool, str]:
+    seen = []
+    for sweep_name, sweep_arg, code, state in (
+        ("grid_failed", "offpolicy.batch_size=32,0", 1, "failed"),
+        ("grid_diverged", "algo.lr=3e-4,1e30", 4, "diverged"),
+    ):
+        sweep = tmp / sweep_name
+        out = sacrl("-m", *TINY, sweep_arg, f"hydra.sweep.dir={sweep}", cwd=tmp)
+        table = (sweep / "grid.md").read_text() if (sweep / "grid.md").exists() else ""
+        seen.append(out.returncode == code and f"| {state} |" in table and "| done |" in table)
+    return all(seen), f"exit codes and summaries: {seen}"
+
+
+@case(
+    "joblib grid (n_jobs=2), one worker killed -9 mid-run",
+    "that job recorded as killed, the other jobs finish",
+)
+def grid_killed_worker(tmp: Path) -> tuple[bool, str]:
+    sweep = tmp / "grid_kill"
+    proc = sacrl("-m", "seed=0,1,2", *TINY, "total_frames=3000", "hydra/launcher=joblib",
+                 "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}", cwd=tmp, wait=False)  # fmt: skip  # noqa: E501
+    wait_for(sweep / "0" / "metrics.csv")
+    lock = (sweep / "0" / ".lock").read_text().split()
+    if lock and lock[0] == "pid":
+        os.kill(int(lock[1]), signal.SIGKILL)
+    proc.communicate(timeout=600)
+    jobs = json.loads((sweep / "grid.json").read_text())["jobs"] if (sweep / "grid.json").exists() else []  # noqa: E501
+    states = [j["status"] for j in jobs]
+    return states[:1] == ["killed"] and states[1:] == ["done", "done"], f"exit {proc.returncode}, jobs {states}"  # noqa: E501
+
+
+def _limited(limit: int):
+    import resource
+
+    def apply():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return apply
+
+
+@case(
+    "a new run on a full disk, in a read-only folder, and under a file-size limit (ulimit -f)",
+    "one line naming the file and the OS's reason, exit 1 or 2; status failed once it ran",
+)
+def unwritable(tmp: Path) -> tuple[bool, str]:
+    seen, mounts = [], []
+    try:
+        for how, opts in (("full", "size=64k"), ("readonly", "ro,size=1m")):
+            mnt = tmp / f"mnt_{how}"
+            mnt.mkdir()
+            if subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(mnt)]).returncode:
+                return False, "not run: mount failed"
+            mounts.append(mnt)
+            if how == "full":
+                (mnt / "filler").write_bytes(b"\0" * 60000)
+            out = sacrl(*TINY, f"hydra.run.dir={mnt / 'run'}", cwd=tmp)
+            seen.append(out.returncode in (1, 2) and one_line(out) and "cannot write" in out.stderr)
+        run = tmp / "fsize"
+        out = sacrl(*TINY, "offpolicy.buffer_size=100000", "total_frames=20000",
+                    f"hydra.run.dir={run}", cwd=tmp, preexec_fn=_limited(300 << 10))  # fmt: skip
+        status = run_status_of(run)
+        seen.append(out.returncode == 1 and one_line(out) and "File too large" in out.stderr
+                    and status == "failed")  # fmt: skip
+    finally:
+        for mnt in mounts:
+            subprocess.run(["umount", str(mnt)], capture_output=True)
+    return all(seen), f"full, read-only, file-size limit: {seen}"
+
+
+@case(
+    "offpolicy.buffer_size, algo.hidden_sizes or eval.episodes too large for memory",
+    "one line naming the key and the sizes, exit 2, status failed",
+)
+def too_large(tmp: Path) -> tuple[bool, str]:
+    seen = []
+    for item in ("offpolicy.buffer_size=100000000000", "algo.hidden_sizes=[1000000,1000000]",
+                 "env=ant eval.episodes=100000000"):  # fmt: skip
+        run = tmp / f"large_{len(seen)}"
+        out = sacrl(*TINY, *item.split(), f"hydra.run.dir={run}", cwd=tmp)
+        key = item.split()[-1].split("=")[0]
+        status = run_status_of(run)
+        seen.append(out.returncode == 2 and one_line(out) and key in out.stderr
+                    and "available" in out.stderr and status == "failed")  # fmt: skip
+    return all(seen), f"refused up front: {seen}"
+
+
+@case(
+    "config.yaml invalid, empty or a list; a checkpoint of another algorithm; then resume",
+    "one line naming the file, exit 2; a done run stays done",
+)
+def foreign_files(tmp: Path) -> tuple[bool, str]:
+    import shutil
+
+    seen = []
+    for i, text in enumerate(("seed: [0\n", "", "- seed\n- 0\n")):
+        run = _copy_of_reference(tmp, f"badyaml_{i}")
+        (run / "config.yaml").write_text(text)
+        out = sacrl(f"resume={run}", cwd=tmp)
+        seen.append(out.returncode == 2 and one_line(out) and "config.yaml" in out.stderr)
+    run, td3 = _copy_of_reference(tmp, "other_algo"), tmp / "td3"
+    sacrl(*TINY, "algo=td3", f"hydra.run.dir={td3}", cwd=tmp)
+    shutil.rmtree(run / "ckpt")
+    shutil.copytree(td3 / "ckpt", run / "ckpt")
+    out = sacrl(f"resume={run}", "total_frames=900", cwd=tmp)
+    seen.append(out.returncode == 2 and one_line(out) and run_status_of(run) == "done")
+    return all(seen), f"bad yaml x3, other algo: {seen}"
+
+
+@case(
+    "a seed group (runtime.seeds_per_process=2) with one seed's checkpoint damaged",
+    "one line naming the seed folder and how to go on, exit 2; the other seed stays done",
+)
+def seed_group_damaged(tmp: Path) -> tuple[bool, str]:
+    run = tmp / "group"
+    sacrl(*TINY, "runtime.seeds_per_process=2", f"hydra.run.dir={run}", cwd=tmp)
+    for name in ("last.pt", "prev.pt"):
+        _damage(run / "seed1" / "ckpt" / name, "truncated")
+    out = sacrl(f"resume={run}", "total_frames=900", cwd=tmp)
+    done = run_status_of(run / "seed0") == "done"
+    ok = out.returncode == 2 and one_line(out) and "seed1" in out.stderr and done
+    return ok, f"exit {out.returncode}, seed0 still done: {done}: {out.stderr.strip()[-120:]}"
+
+
+@case(
+    "kill -9 mid-run, then resume",
+    "resumes.jsonl records the frames the resume started from",
+)
+def resume_frames(tmp: Path) -> tuple[bool, str]:
+    run = tmp / "killed_frames"
+    proc = sacrl(*TINY, "total_frames=200000", "ckpt_every=100", f"hydra.run.dir={run}",
+                 cwd=tmp, wait=False)  # fmt: skip
+    wait_for(run / "ckpt" / "last.pt")
+    proc.kill()
+    proc.wait()
+    out = sacrl(f"resume={run}", "total_frames=3000", cwd=tmp)
+    entry = json.loads((run / "resumes.jsonl").read_text().splitlines()[-1])
+    return out.returncode == 0 and isinstance(entry["frames"], int), f"frames recorded: {entry['frames']}"  # noqa: E501
 
 
 BAD = ["seed=-1", "algo.hidden_sizes=[0]", "algo.hidden_sizes=[-5]", "algo.hidden_sizes=[64,0]",

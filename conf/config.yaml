@@ -41,6 +41,8 @@ hydra:
   callbacks:
     check_first:   # the config is checked before Hydra makes the run folder
       _target_: sacrl.app.CheckFirst
+    grid:          # a grid's summary (grid.md in the sweep folder), stop and exit code
+      _target_: sacrl.grid.GridRecord
   run:
     dir: ${sacrl_run_dir:${resume},outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${sacrl_unique:}}
   sweep:

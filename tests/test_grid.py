@@ -5,7 +5,12 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import signal
 import statistics
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -117,8 +122,12 @@ def test_a_failed_member_is_recorded_and_the_others_finish(tmp_path):
         f"hydra.sweep.dir={tmp_path / 'g'}",
         cwd=tmp_path,
     )
-    assert out.returncode != 0  # the grid says that one of its jobs failed
+    assert out.returncode == 1 and "Traceback" not in out.stderr  # a job of it failed
     good, bad = members(tmp_path / "g")
+    summary = json.loads((tmp_path / "g" / "grid.json").read_text())["jobs"]
+    assert [(j["job"], j["status"]) for j in summary] == [(0, "done"), (1, "failed")]
+    assert "offpolicy.batch_size=0" in summary[1]["overrides"]
+    assert "| 1 |" in (tmp_path / "g" / "grid.md").read_text()
     assert json.loads((good / "status.json").read_text())["status"] == "done"
     failure = json.loads((bad / "status.json").read_text())
     assert failure["status"] == "failed" and "offpolicy.batch_size=0" in failure["error"]
@@ -126,6 +135,68 @@ def test_a_failed_member_is_recorded_and_the_others_finish(tmp_path):
     assert [g["n"] for g in record["groups"]] == [1]
     assert len(record["left_out"]) == 1 and "offpolicy.batch_size=0" in record["left_out"][0]["why"]
     assert "offpolicy.batch_size=0" in (tmp_path / "report" / "report.md").read_text()
+
+
+def test_a_grid_with_a_diverged_job_exits_non_zero_and_its_summary_says_so(tmp_path):
+    sweep = f"hydra.sweep.dir={tmp_path / 'g'}"
+    out = sacrl("-m", *TINY, "eval.every=0", "algo.lr=3e-4,1e30", sweep, cwd=tmp_path)
+    assert out.returncode == 4, out.stderr[-2000:]
+    jobs = json.loads((tmp_path / "g" / "grid.json").read_text())["jobs"]
+    assert [j["status"] for j in jobs] == ["done", "diverged"]
+    assert "| diverged |" in (tmp_path / "g" / "grid.md").read_text()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["sigterm", "ctrl-c"])
+def test_a_signal_stops_a_sequential_grid_with_the_remaining_jobs_not_started(tmp_path, sig):
+    sweep = tmp_path / "g"
+    args = [*TINY, "total_frames=200000", "ckpt_every=0", f"hydra.sweep.dir={sweep}"]
+    proc = subprocess.Popen([sys.executable, "-m", "sacrl", "-m", "seed=0,1,2", *args],
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    deadline = time.time() + 120
+    while not (sweep / "0" / "metrics.csv").exists() and time.time() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 3, stderr[-2000:]
+    assert not (sweep / "1").exists() and not (sweep / "2").exists()
+    jobs = json.loads((sweep / "grid.json").read_text())["jobs"]
+    assert [j["status"] for j in jobs] == ["interrupted", "not started", "not started"]
+    assert all(f"seed={i}" in j["overrides"] for i, j in enumerate(jobs))
+    assert "| 1 | seed=1 | not started |" in (sweep / "grid.md").read_text()  # what varies
+    assert json.loads((sweep / "0" / "status.json").read_text())["status"] == "interrupted"
+
+
+@pytest.mark.slow  # about 40 s
+def test_a_joblib_job_killed_with_sigkill_is_recorded_and_the_others_finish(tmp_path):
+    sweep = tmp_path / "g"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sacrl", "-m", "seed=0,1,2", *TINY, "total_frames=3000",
+         "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}"],
+        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.time() + 120
+    while not (sweep / "0" / "metrics.csv").exists() and time.time() < deadline:
+        time.sleep(0.1)
+    holder = (sweep / "0" / ".lock").read_text().split()  # "pid <n> on <host> since ..."
+    os.kill(int(holder[1]), signal.SIGKILL)  # the process that holds the run: the OOM
+    _, stderr = proc.communicate(timeout=600)  # killer's pick
+    assert proc.returncode == 1, stderr[-2000:]
+    jobs = json.loads((sweep / "grid.json").read_text())["jobs"]
+    assert [j["status"] for j in jobs] == ["killed", "done", "done"]
+    assert "SIGKILL" in json.loads((sweep / "0" / "status.json").read_text())["error"]
+
+
+def test_a_job_left_running_by_a_dead_process_is_summarised_as_killed(tmp_path):
+    from sacrl import status as run_status
+    from sacrl.grid import job_row
+    from sacrl.rundir import held
+
+    run_status.write(tmp_path, "running", total_frames=10)
+    with held(tmp_path):  # a live process holds it
+        assert job_row(0, ["seed=0"], tmp_path)["status"] == "running"
+    assert job_row(0, ["seed=0"], tmp_path)["status"] == "killed"  # nobody does
+    assert job_row(1, ["seed=1"], tmp_path / "1")["status"] == "not started"
 
 
 @pytest.mark.slow  # about 20 s; CI runs it with the slow tests

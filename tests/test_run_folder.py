@@ -14,7 +14,6 @@ import textwrap
 import time
 from pathlib import Path
 
-import mujoco
 import pytest
 from omegaconf import OmegaConf
 
@@ -238,28 +237,6 @@ def test_both_checkpoints_damaged_stop_with_one_line(tmp_path):
     assert out.returncode == 2
     assert "last.pt is damaged" in out.stderr and "prev.pt is damaged" in out.stderr
     assert "Traceback" not in out.stderr
-
-
-def _written_by_another_mujoco():
-    raise ValueError("Invalid serialized mjModel.")  # what MuJoCo 4.1 says of 4.0's MjData
-
-
-class _ForeignSnapshot:
-    def __reduce__(self):
-        return _written_by_another_mujoco, ()
-
-
-def test_a_checkpoint_of_another_mujoco_says_so_and_is_no_damage(tmp_path):
-    """Whole (its checksum holds) but unreadable here: one line naming the versions, and no
-    fallback to prev.pt, which the same MuJoCo wrote."""
-    ckpt.save_atomic({"env": _ForeignSnapshot()}, tmp_path / ckpt.LAST)
-    ckpt.save_atomic({"env": _ForeignSnapshot()}, tmp_path / ckpt.LAST, keep_previous=True)
-    assert (tmp_path / ckpt.PREV).exists()
-    with pytest.raises(ckpt.IncompatibleCheckpoint) as err:
-        ckpt.load_last(tmp_path)
-    line = str(err.value)
-    assert "last.pt cannot be read here" in line and f"mujoco {mujoco.__version__}" in line
-    assert "prev.pt" not in line and "\n" not in line
 
 
 def test_a_checkpoint_written_before_checksums_still_loads(tmp_path):

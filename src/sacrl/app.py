@@ -14,6 +14,7 @@ from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
+from sacrl import grid
 from sacrl.errors import ConfigError, MissingDependency
 from sacrl.resuming import refuse_occupied, resume_changes, resumed_config
 from sacrl.schema.moved import moved_line
@@ -99,6 +100,46 @@ def check_job(config: DictConfig, overrides: list[str]) -> None:
     else:
         validate(cfg)
         refuse_occupied(Path(config.hydra.run.dir))
+    probe_folder(Path(cfg.resume or config.hydra.run.dir))
+
+
+# A write the machine refuses (a full disk, a quota, a file-size limit, a read-only or
+# foreign folder): the OS's own words for its errno, and what to do.
+WRITE_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPERM)
+
+
+def write_error_line(err: OSError, run_dir: Path, started: bool) -> str | None:
+    """The one line for a refused write, None for any other OSError."""
+    if err.errno not in WRITE_ERRORS:
+        return None
+    then = (f"free space or lift the limit, then continue it with resume={run_dir}" if started
+            else "give the run a folder it can write (hydra.run.dir=...)")  # fmt: skip
+    return f"cannot write {err.filename or run_dir}: {os.strerror(err.errno)}; {then}"
+
+
+def probe_folder(run_dir: Path) -> None:
+    """Whether the run can write its folder, before Hydra writes ``.hydra/`` into it: a
+    folder this check made is removed again when it cannot."""
+    made = [p for p in (run_dir, *run_dir.parents) if not p.exists()]
+    probe = run_dir / ".sacrl-write-check"
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        with open(probe, "wb") as f:
+            f.write(bytes(1 << 16))  # a checkpoint's first blocks: a nearly full disk fails
+            f.flush()
+            os.fsync(f.fileno())
+        probe.unlink()
+    except OSError as err:
+        probe.unlink(missing_ok=True)
+        for folder in made:  # innermost first
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        line = write_error_line(err, run_dir, started=False)
+        if line is None:
+            raise
+        raise ConfigError(line) from None
 
 
 class CheckFirst(Callback):
@@ -125,12 +166,15 @@ def _job(cfg: DictConfig) -> dict:
             grid_identity(cfg)
     print(f"sacrl: run folder {run_dir.resolve()}", flush=True)  # first: a log says where
     quiet_libraries()
-    from sacrl import run  # torch, TorchRL, MuJoCo: seconds, after the line above
+    if in_grid() and grid_threads(HydraConfig.get().launcher) is not None:
+        summary = grid.train_in_child(cfg, run_dir)  # a parallel grid's job (joblib)
+    else:
+        from sacrl import run  # torch, TorchRL, MuJoCo: seconds, after the line above
 
-    if stop_requested_at_startup():
-        raise KeyboardInterrupt  # a library's import swallowed a Ctrl-C: stop, exit 3
-    quiet_libraries()  # the loggers exist now
-    summary = run.train(cfg, run_dir, validated=not in_grid())  # CheckFirst did
+        if stop_requested_at_startup():
+            raise KeyboardInterrupt  # a library's import swallowed a Ctrl-C: stop, exit 3
+        quiet_libraries()  # the loggers exist now
+        summary = run.train(cfg, run_dir, validated=not in_grid())  # CheckFirst did
     last = summary["last_eval"]
     print(
         f"sacrl: {summary['status']} after {summary['frames']} frames"
@@ -150,7 +194,7 @@ def _hydra_main(cfg: DictConfig) -> None:
         raise
 
 
-def _checked_job(cfg: DictConfig) -> None:
+def _checked_job(cfg: DictConfig) -> dict:
     try:
         summary = _job(cfg)
     except (ConfigError, MissingDependency, ImportError) as err:
@@ -158,17 +202,49 @@ def _checked_job(cfg: DictConfig) -> None:
             raise  # not a missing extra: a real import problem, with its traceback
         logging.getLogger("sacrl").error(str(err))
         print(f"sacrl: error: {err}", file=sys.stderr)
-        if in_grid():
-            raise  # Hydra records the failed job and runs the rest of the grid
+        if in_grid():  # its status.json says failed; the grid goes on, its exit code says so
+            return {"status": "failed", "error": str(err)}
         sys.exit(EXIT["config"])
     except OSError as err:
-        if err.errno != errno.ENOSPC or in_grid():
+        run_dir = Path(cfg.resume or HydraConfig.get().runtime.output_dir)
+        line = write_error_line(err, run_dir, started=True)
+        if line is None:
             raise
-        print(f"sacrl: error: no space left on device ({err.filename or 'a write'}); "
-              "free some and continue with resume=", file=sys.stderr)  # fmt: skip
+        print(f"sacrl: error: {line}", file=sys.stderr)  # status.json: failed, with the error
+        if in_grid():
+            return {"status": "failed", "error": line}
         sys.exit(EXIT["failed"])
-    if not in_grid() and summary["status"] != "done":
+    if in_grid():
+        sequential = grid_threads(HydraConfig.get().launcher) is None
+        if summary["status"] == "interrupted" and sequential:  # Ctrl-C or SIGTERM: the
+            sys.exit(grid.stop_grid(Path(HydraConfig.get().sweep.dir)))  # whole grid stops
+        return summary  # a diverged job: the grid goes on, its exit code says so
+    if summary["status"] != "done":
         sys.exit(EXIT[summary["status"]])  # interrupted 3, diverged 4
+    return summary
+
+
+def child_job() -> None:
+    """A parallel grid's job in the child process that ``grid.train_in_child`` starts: its
+    config file and run folder on the command line, its end in ``status.json`` and the exit
+    code."""
+    spec, run_dir = sys.argv[1], Path(sys.argv[2])
+    quiet_libraries()
+    from sacrl import run
+
+    quiet_libraries()
+    try:
+        summary = run.train(OmegaConf.load(spec), run_dir)
+    except ConfigError as err:
+        print(f"sacrl: error: {err}", file=sys.stderr)
+        sys.exit(EXIT["config"])
+    except OSError as err:
+        line = write_error_line(err, run_dir, started=True)
+        if line is None:
+            raise
+        print(f"sacrl: error: {line}", file=sys.stderr)
+        sys.exit(EXIT["failed"])
+    sys.exit(EXIT[summary["status"]])
 
 
 def moved_key(args: list[str]) -> str | None:
@@ -206,4 +282,4 @@ def main() -> int:
         return EXIT["config"]
     sys.argv[1:] = resume_args(sys.argv[1:])
     _hydra_main()
-    return 0
+    return grid.result()  # a grid's: non-zero when one of its jobs did not finish

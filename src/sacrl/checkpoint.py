@@ -2,7 +2,12 @@
 spoils the previous one, and carrying a SHA-256 of their bytes, checked on load, so a
 truncated file or a flipped bit is found instead of trained on. Holds everything an exact
 resume needs. ``last.pt``'s previous version is kept as ``prev.pt``, the fallback when the
-last one is damaged."""
+last one is damaged.
+
+Loading runs no code from the file: ``torch.load(weights_only=True)``, whose unpickler builds
+only tensors, containers, numbers and strings, TensorDicts (tensordict registers its own
+types) and the few types named in ``SAFE_TYPES``. A file that asks for anything else (a
+pickle crafted to call ``os.system``) is refused before any of it is built."""
 
 from __future__ import annotations
 
@@ -10,6 +15,7 @@ import hashlib
 import io
 import logging
 import os
+import pickle
 import random
 from pathlib import Path
 
@@ -25,6 +31,46 @@ log = logging.getLogger("sacrl")
 
 class DamagedCheckpoint(ConfigError):
     """A checkpoint that fails its checksum or cannot be read."""
+
+
+class UnsafeCheckpoint(ConfigError):
+    """A file that would build something a checkpoint never holds: refused unread."""
+
+    def __init__(self, path, foreign: list[str]):
+        asks = ", ".join(foreign[:3]) or "a type outside the allowed ones"
+        if foreign and all(name.startswith("sacrl.") for name in foreign):
+            line = (
+                f"{path} was written by an earlier sacrl: it holds {asks}, which "
+                "checkpoints no longer hold; continue it with the sacrl that wrote it"
+            )
+        else:
+            line = (
+                f"{path} is not a sacrl checkpoint: loading it would call {asks}, which "
+                "no checkpoint holds (a file made to run code?); nothing was loaded"
+            )
+        super().__init__(line)
+
+
+def safe_types() -> list:
+    """What a checkpoint may hold beyond torch's and TensorDict's own types: numpy arrays
+    (the RNG states, ES's observation statistics) and MuJoCo's ``MjData`` (an env
+    mid-episode; its state is a byte string that MuJoCo's own code parses, not a pickle)."""
+    import mujoco
+    from numpy._core.multiarray import _reconstruct
+
+    dtypes = ("float64", "float32", "int64", "int32", "uint32", "uint8", "bool")
+    return [_reconstruct, np.ndarray, np.dtype, *(type(np.dtype(t)) for t in dtypes),
+            mujoco.MjData]  # fmt: skip
+
+
+def _foreign(payload: bytes) -> list[str]:
+    """The globals a torch.save file asks for that ``safe_types`` and torch do not allow."""
+    allowed = {f"{t.__module__}.{t.__qualname__}" for t in safe_types()}
+    try:
+        wanted = torch.serialization.get_unsafe_globals_in_checkpoint(io.BytesIO(payload))
+    except Exception:  # not a torch zip file at all
+        return []
+    return sorted(set(wanted) - allowed)
 
 
 class IncompatibleCheckpoint(ConfigError):
@@ -83,8 +129,16 @@ def load(path: str | Path) -> dict:
         digest, data = data[len(MAGIC) : head - 1].decode(errors="replace"), data[head:]
         if hashlib.sha256(data).hexdigest() != digest:
             raise DamagedCheckpoint(f"{path} is damaged: its checksum does not match")
+    foreign = _foreign(data)
+    if foreign:
+        raise UnsafeCheckpoint(path, foreign)
     try:
-        return torch.load(io.BytesIO(data), map_location="cpu", weights_only=False)
+        with torch.serialization.safe_globals(safe_types()):
+            return torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as err:  # its pickle is whole but not what torch.save writes
+        if verified:
+            raise UnsafeCheckpoint(path, []) from None
+        raise DamagedCheckpoint(f"{path} is damaged: {type(err).__name__}") from None
     except Exception as err:  # a truncated or foreign file: pickle, zip or torch errors
         if verified or "mjModel" in str(err) or "mjData" in str(err):
             raise IncompatibleCheckpoint(path, err) from None

@@ -19,14 +19,15 @@ from pathlib import Path
 
 import torch
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from sacrl import checkpoint as ckpt
 from sacrl.algos import SeedView
 from sacrl.envs import make_env, plain
 from sacrl.errors import ConfigError
 from sacrl.evaluation import evaluate
-from sacrl.rundir import EVAL_SEED_OFFSET
+from sacrl.resuming import read_config
+from sacrl.rundir import EVAL_SEED_OFFSET, fit_state
 from sacrl.schedules import disable_at, start_config, switch_due
 
 DEFAULTS = {
@@ -88,7 +89,7 @@ def load_policy(run_dir: Path, which: str = "last"):
     """(config, env config at the checkpoint, algo with the checkpoint's state, counters)."""
     if not (run_dir / "config.yaml").exists():
         raise ConfigError(f"{run_dir} is not a sacrl run folder: no config.yaml there")
-    cfg: DictConfig = OmegaConf.load(run_dir / "config.yaml")
+    cfg: DictConfig = read_config(run_dir / "config.yaml")
     try:
         state = ckpt.load(ckpt.find_checkpoint(run_dir, f"{which}.pt"))
     except FileNotFoundError as err:
@@ -99,7 +100,7 @@ def load_policy(run_dir: Path, which: str = "last"):
     algo = instantiate(cfg.algo, _convert_="all")(probe, device=torch.device("cpu"))
     if hasattr(algo, "seed_state"):  # an off-policy algorithm: the run's seed, alone
         algo = SeedView(algo)
-    algo.load_state_dict(state["algo"])
+    fit_state(algo.load_state_dict, state.get("algo"), f"{run_dir}'s {which}.pt")
     probe.close()
     return cfg, env_cfg, algo, counters
 

@@ -34,6 +34,7 @@ class MetricsFile:
         self.path = Path(path)
         self.columns: list[str] = list(FIRST_COLUMNS)
         self._file = None
+        self.rows = 0  # rows in the file once ``truncate_after`` has run, then each one logged
         if self.path.exists():
             self._drop_partial_line()
             with open(self.path, newline="") as f:
@@ -64,6 +65,7 @@ class MetricsFile:
             writer.writeheader()
             writer.writerows(rows)
         os.replace(tmp, self.path)
+        self.rows = len(rows)
 
     def log(self, row: dict[str, float]) -> None:
         new = [k for k in row if k not in self.columns]
@@ -78,6 +80,7 @@ class MetricsFile:
                 csv.writer(self._file).writerow(self.columns)
         csv.writer(self._file).writerow([_fmt(row.get(c)) for c in self.columns])
         self._file.flush()
+        self.rows += 1
 
     def close(self) -> None:
         if self._file is not None:

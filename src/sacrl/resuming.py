@@ -18,6 +18,10 @@ from sacrl.errors import ConfigError
 from sacrl.version import check_resumable, commit
 
 RESUMES = "resumes.jsonl"
+# The packages a run folder's config may name as ``_target_``: a folder shared by someone
+# else must not make sacrl import and call their code. A user's own algorithm, logger or
+# loss package is added with SACRL_TRUSTED_TARGETS=pkg[,pkg...].
+TRUSTED = ("sacrl", "torchrl", "torch.nn")
 # What a resume may change: the budget, the periods, loggers, progress, threads, whether the
 # evaluation's helper process runs and how many processes ES's population is spread over
 # (its generations do not depend on it: tests/test_es_loop.py). Anything else would make the
@@ -53,6 +57,55 @@ def _flat(cfg) -> dict[str, Any]:
     return out
 
 
+def trusted_packages() -> tuple[str, ...]:
+    extra = os.environ.get("SACRL_TRUSTED_TARGETS", "")
+    return TRUSTED + tuple(p.strip() for p in extra.split(",") if p.strip())
+
+
+def untrusted_target(node: Any, where: str = "") -> str | None:
+    """The first ``key=_target_`` of ``node`` (a plain container) outside the trusted
+    packages, as ``key=value``; None when every one is inside."""
+    if isinstance(node, dict):
+        target = node.get("_target_")
+        if target is not None:
+            if not any(str(target) == p or str(target).startswith(p + ".")
+                       for p in trusted_packages()):  # fmt: skip
+                return f"{where}_target_={target}"
+        items = node.items()
+    elif isinstance(node, list):
+        items = enumerate(node)
+    else:
+        return None
+    for key, value in items:
+        found = untrusted_target(value, f"{where}{key}.")
+        if found is not None:
+            return found
+    return None
+
+
+def read_config(path: Path) -> DictConfig:
+    """A run folder's config file, refused in one line naming the file when it is not YAML,
+    not a mapping, or names a ``_target_`` outside the trusted packages (``TRUSTED``)."""
+    try:
+        cfg = OmegaConf.load(path)
+    except OSError as err:
+        raise ConfigError(f"{path} cannot be read: {err.strerror}") from None
+    except Exception as err:  # yaml's and OmegaConf's errors: a file edited by hand
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ConfigError(f"{path} is not a valid config: {first[:160]}") from None
+    if not isinstance(cfg, DictConfig) or not cfg:
+        what = "empty" if cfg is None or not cfg else "a list, not a mapping of keys"
+        raise ConfigError(f"{path} is not a valid config: it is {what}")
+    found = untrusted_target(OmegaConf.to_container(cfg, resolve=False))
+    if found is not None:
+        raise ConfigError(
+            f"{path} is not allowed: {found} is outside {', '.join(TRUSTED)}, and a run "
+            "folder's config may not run other code; if it is your own package, allow it "
+            "with SACRL_TRUSTED_TARGETS=<package>"
+        )
+    return cfg
+
+
 def saved_config(run_dir: Path) -> Path:
     """A run's config.yaml; for a run killed before it wrote one, Hydra's copy of the
     composed config (``.hydra/config.yaml``, written before any of sacrl's work)."""
@@ -68,17 +121,45 @@ def resume_changes(run_dir: Path, cfg: DictConfig) -> dict[str, tuple[Any, Any]]
     written by another minor version of sacrl."""
     if (run_dir / "config.yaml").exists():  # else sacrl never started there (Hydra's copy)
         check_resumable(run_dir)
-    saved = saved_config(run_dir)
-    old, new = _flat(OmegaConf.load(saved)), _flat(cfg)
+    refuse_lost_config(run_dir)
+    changes = config_changes(read_config(saved_config(run_dir)), cfg)
+    changed = forbidden_change(changes)
+    if changed is not None:
+        key, was, now = changed
+        raise ConfigError(
+            f"{key}={now} is invalid on resume: this run was trained with {key}={was}, and a "
+            f"resume may change only {', '.join(RESUMABLE)}; start a new run instead"
+        )
+    return changes
+
+
+def config_changes(old_cfg, new_cfg) -> dict[str, tuple[Any, Any]]:
+    """{key: (old, new)} for each flattened key whose value differs."""
+    old, new = _flat(old_cfg), _flat(new_cfg)
     changes = {k: (old.get(k), new.get(k)) for k in old.keys() | new.keys()}
-    changes = {k: v for k, v in sorted(changes.items()) if v[0] != v[1]}
+    return {k: v for k, v in sorted(changes.items()) if v[0] != v[1]}
+
+
+def forbidden_change(changes: dict[str, tuple[Any, Any]]) -> tuple | None:
+    """The first (key, old, new) of ``config_changes`` that a resume may not make."""
     for key, (was, now) in changes.items():
         if key not in RESUMABLE and key.split(".")[0] not in RESUMABLE + NOT_SETTINGS:
-            raise ConfigError(
-                f"{key}={now} is invalid on resume: this run was trained with {key}={was}, and a "
-                f"resume may change only {', '.join(RESUMABLE)}; start a new run instead"
-            )
-    return changes
+            return key, was, now
+    return None
+
+
+def refuse_lost_config(run_dir: Path) -> None:
+    """A folder that trained (checkpoints or metrics) has its config.yaml: Hydra's copy in
+    .hydra/ is the config the run started with, older than any extending resume."""
+    if (run_dir / "config.yaml").exists():
+        return
+    trained = [n for n in ("ckpt/last.pt", "ckpt/prev.pt", "metrics.csv") if (run_dir / n).exists()]
+    if trained:
+        raise ConfigError(
+            f"resume={run_dir} is invalid: its config.yaml is missing, though it holds "
+            f"{trained[0]}; restore config.yaml (.hydra/config.yaml is only the config the run "
+            "started with), or start a new run"
+        )
 
 
 def record_resume(run_dir: Path, cfg: DictConfig, changes: dict, frames: int | None) -> None:
@@ -105,6 +186,6 @@ def resumed_config(run_dir: Path, overrides: list[str]) -> DictConfig:
         key = item.split("=", 1)[0]
         if key.startswith(("+", "~")) or key in ("algo", "env", "logger", "experiment"):
             raise ConfigError(f"{item!r}: a resumed run keeps its config groups")
-    cfg = OmegaConf.merge(OmegaConf.load(saved), OmegaConf.from_dotlist(extra))
+    cfg = OmegaConf.merge(read_config(saved), OmegaConf.from_dotlist(extra))
     cfg.resume = str(run_dir)
     return cfg

@@ -74,13 +74,18 @@ def train(cfg: DictConfig, run_dir: str | Path, validated: bool = False) -> dict
         try:
             with opener(cfg)(cfg, run_dir) as loop, GracefulStop() as stop:
                 if changes is not None:  # recorded once the loop holds every folder it needs
-                    frames = (run_status.read(run_dir) or {}).get("frames")
-                    record_resume(run_dir, cfg, changes, frames)
+                    record_resume(run_dir, cfg, changes, loop.counters.frames)
                 run_status.write(run_dir, "running", total_frames=int(cfg.total_frames))
                 loop.stop_requested = stop.requested
                 status = _run(loop, run_dir, cfg)
         except FolderInUse:
             raise  # a seed's folder is another process's: this run changed nothing
+        except ConfigError as err:
+            if changes is not None:
+                raise  # a resume refused (its files disagree, its checkpoint unreadable): the
+                # folder, its status included, stays as it was
+            run_status.write_failure(run_dir, err)
+            raise
         except BaseException as err:
             run_status.write_failure(run_dir, err)
             raise
@@ -99,5 +104,6 @@ def _run(loop, run_dir: Path, cfg: DictConfig) -> str:
     except Diverged as err:
         run_status.write(run_dir, "diverged", frames=err.frames, total_frames=total, error=str(err))
         return "diverged"
-    run_status.write(run_dir, status, frames=loop.counters.frames, total_frames=total)
+    rows = loop.sink.metrics.rows  # the report tells a metrics.csv cut short by this
+    run_status.write(run_dir, status, frames=loop.counters.frames, total_frames=total, rows=rows)
     return status

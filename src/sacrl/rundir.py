@@ -23,6 +23,7 @@ from sacrl.errors import ConfigError, FolderInUse
 from sacrl.loggers import make_loggers
 from sacrl.metrics import MetricsFile, read_metrics
 from sacrl.progress import Progress
+from sacrl.resuming import config_changes, forbidden_change
 from sacrl.version import stamp
 
 log = logging.getLogger("sacrl")
@@ -36,6 +37,7 @@ class Sink:
         self.metrics = MetricsFile(run_dir / "metrics.csv")
         self.metrics.truncate_after(initial_frames)
         config = OmegaConf.to_container(cfg, resolve=True)
+        self.config = config
         self.loggers = make_loggers(config.get("logger"), run_dir, config)
         self.bar = Progress(cfg.total_frames, initial_frames, cfg.get("progress", "auto"))
         self.last_eval: float | None = None
@@ -57,6 +59,11 @@ class Sink:
                 self.bar.bar.write(msg)
             else:
                 log.info(msg)
+
+    def folder_state(self) -> dict:
+        """What a checkpoint records of its folder, checked on resume (``check_folder``): the
+        config it was trained with and how many rows metrics.csv held."""
+        return {"config": self.config, "metrics_rows": self.metrics.rows}
 
     def eval_video(self, env, policy, frames: int) -> None:
         """With ``eval.video=true``: ``record_eval_video``, sent to the loggers too."""
@@ -155,7 +162,42 @@ def prepare_run(cfg: DictConfig, run_dir: str | Path) -> tuple[Path, dict | None
     state = ckpt.load_last(run_dir / "ckpt")
     if state is None:
         _refuse_lost_checkpoint(run_dir)
+    else:
+        check_folder(run_dir, cfg, state)
     return run_dir, state, Sink(run_dir, cfg, state["counters"]["frames"] if state else 0)
+
+
+def check_folder(run_dir: Path, cfg: DictConfig, state: dict) -> None:
+    """Before a resume changes anything: the folder's files must agree with the checkpoint.
+    config.yaml must hold what the checkpoint was trained with (but for the keys a resume
+    may change), and metrics.csv at least the rows it held at the checkpoint."""
+    saved = state.get("folder")
+    if saved is None:  # a checkpoint written before it recorded its folder
+        return
+    changed = forbidden_change(config_changes(saved["config"], cfg))
+    if changed is not None:
+        key, was, now = changed
+        raise ConfigError(
+            f"{run_dir / 'config.yaml'} says {key}={now}, but ckpt/ was trained with "
+            f"{key}={was}: the file was edited; put {key}: {was} back to resume (a resume "
+            "may change only the keys resume= allows), or start a new run"
+        )
+    frames = int(state["counters"]["frames"])
+    rows = _rows_up_to(run_dir / "metrics.csv", frames)
+    if rows < int(saved["metrics_rows"]):
+        raise ConfigError(
+            f"{run_dir / 'metrics.csv'} holds {rows} rows up to frame {frames}, but ckpt/ was "
+            f"saved after {saved['metrics_rows']}: it was cut, emptied or deleted; restore it "
+            "to resume (nothing was changed), or start a new run"
+        )
+
+
+def _rows_up_to(path: Path, frames: int) -> int:
+    try:
+        rows = read_metrics(path)
+    except FileNotFoundError:
+        return 0
+    return sum(1 for r in rows if (r.get("frames") or "").isdigit() and int(r["frames"]) <= frames)
 
 
 def _refuse_lost_checkpoint(run_dir: Path) -> None:
@@ -187,14 +229,21 @@ def init_from(algo, path: str | Path) -> Path:
         raise ConfigError(f"init_from={str(path)!r} is invalid: {err}") from None
     if not isinstance(state, dict) or "algo" not in state:
         raise ConfigError(f"init_from={str(path)!r} is invalid: {file} holds no algo state")
-    try:
-        algo.load_state_dict(state["algo"])
-    except (RuntimeError, KeyError, ValueError, TypeError) as err:
-        raise ConfigError(
-            f"init_from={str(path)!r} is invalid: its algo state does not fit this run's "
-            f"algorithm and env (another algo, network sizes or env shapes?): {_reason(err)}"
-        ) from None
+    what = f"init_from={str(path)!r} is invalid: its algo state"
+    fit_state(algo.load_state_dict, state["algo"], what)
     return file
+
+
+def fit_state(load, state, what: str) -> None:
+    """``load(state)``, a ``load_state_dict``; a state of another algorithm, network size or
+    env refused in one line that starts with ``what``."""
+    try:
+        load(state)
+    except (RuntimeError, KeyError, ValueError, TypeError, IndexError, AttributeError) as err:
+        raise ConfigError(
+            f"{what} does not fit this run's algorithm and env (another algo, network sizes "
+            f"or env shapes?): {_reason(err)}"
+        ) from None
 
 
 def _reason(err: Exception) -> str:

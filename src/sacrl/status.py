@@ -31,10 +31,23 @@ def write_failure(run_dir: str | Path, err: BaseException) -> None:
     run is the one to report."""
     kind = "interrupted" if isinstance(err, KeyboardInterrupt) else "failed"
     tb = "".join(traceback.format_exception(type(err), err, err.__traceback__))
+    error = f"{type(err).__name__}: {err}"
     try:
-        write(run_dir, kind, error=f"{type(err).__name__}: {err}", traceback=tb[-8000:])
+        write(run_dir, kind, error=error, traceback=tb[-8000:])
     except OSError:
         Path(run_dir, FILE + ".tmp").unlink(missing_ok=True)
+        _overwrite(Path(run_dir) / FILE, {"status": kind, "error": error[:300]})
+
+
+def _overwrite(path: Path, record: dict) -> None:
+    """On a full disk a new file gets no space, but status.json's own first block is there:
+    the short record is written over it in place (best effort: nothing else can be done)."""
+    try:
+        with open(path, "r+") as f:
+            f.write(json.dumps(record))
+            f.truncate()
+    except OSError:
+        pass
 
 
 def read(run_dir: str | Path) -> dict | None:

@@ -351,13 +351,15 @@ class AntStairsEnv(StepsMany, AntEnv):
     def get_snapshot(self) -> dict:
         """MuJoCo state plus the episode's highest step and torso spread, so a resumed
         episode reports the same."""
-        spread = copy.deepcopy(self._spread)
+        spread = {"n": self._spread.n, "mean": self._spread.mean.copy(), "m2": self._spread.m2}
         return {"mjdata": copy.copy(self.data), "stair_step": self._stair_step, "spread": spread}
 
     def set_snapshot(self, state: dict) -> None:
+        """Plain values only (a checkpoint loads no classes of sacrl's)."""
         mujoco.mj_copyData(self.data, self.model, state["mjdata"])
         self._stair_step = int(state["stair_step"])
-        self._spread = copy.deepcopy(state.get("spread", Spread()))  # older snapshots: none
+        spread = state["spread"]
+        self._spread = Spread(int(spread["n"]), np.array(spread["mean"]), float(spread["m2"]))
 
     def _get_obs(self) -> np.ndarray:
         data = self.data

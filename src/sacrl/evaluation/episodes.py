@@ -207,6 +207,15 @@ def _steps(dones: torch.Tensor, values: dict) -> TensorDictBase:
     return TensorDict({"next": {"done": dones, **nxt}}, [len(dones)])
 
 
+def copy_bytes(env) -> int:
+    """What ``lockstep_episodes`` keeps per episode (an env copy and its start snapshot): the
+    MuJoCo model's and data's buffers, a lower bound; 0 where it keeps none."""
+    inner = gym_env_of(env).unwrapped
+    if batched_step(type(inner)) is None or not hasattr(inner, "model"):
+        return 0
+    return int(inner.model.nbuffer) + 2 * int(inner.data.nbuffer)
+
+
 def _copies(gym_env, n: int) -> list:
     """``n`` copies of ``gym_env`` made from its spec (its id, arguments and time limit),
     kept with it for its next evaluations."""

@@ -9,7 +9,8 @@ from pathlib import Path
 
 from sacrl import checkpoint as ckpt
 from sacrl.evaluation import helper as helpers
-from sacrl.evaluation.episodes import evaluate
+from sacrl.evaluation.episodes import copy_bytes, evaluate
+from sacrl.fits import check_env_copies
 
 
 class Evaluator:
@@ -23,6 +24,8 @@ class Evaluator:
 
     def __init__(self, env, episodes: int, seed: int, info_keys: Mapping[str, str], ckpt_dir,
                  sink, helper: bool | str = False):  # fmt: skip
+        if episodes > 1:
+            check_env_copies(episodes, copy_bytes(env))  # one line, not an allocation failure
         self.env, self.episodes, self.seed = env, episodes, seed
         self.info_keys = dict(info_keys)
         self.best_path = Path(ckpt_dir) / ckpt.BEST

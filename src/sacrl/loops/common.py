@@ -1,15 +1,17 @@
-"""What the off-policy and the evolution loop share: counters, the by-count schedule test and
-the finiteness check."""
+"""What the off-policy and the evolution loop share: counters, the by-count schedule test,
+the finiteness check and the checkpoint write."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
 
+from sacrl import checkpoint as ckpt
 from sacrl.errors import Diverged
 
 
@@ -50,3 +52,12 @@ def check_finite(values, frames: int, path: str = "") -> None:
     elif isinstance(values, (list, tuple)):
         for i, value in enumerate(values):
             check_finite(value, frames, f"{path}[{i}]")
+
+
+def save_checkpoint(state: dict, sink, path: Path, frames: int) -> None:
+    """Write a loop's ``state`` with what it records of its folder (``Sink.folder_state``), if
+    its networks are finite (a diverged run keeps its last finite checkpoint); ``last.pt``
+    keeps its previous version as ``prev.pt``."""
+    check_finite(state["algo"], frames)
+    state["folder"] = sink.folder_state()
+    ckpt.save_atomic(state, path, keep_previous=path.name == ckpt.LAST)

@@ -115,6 +115,12 @@ class Run:
             at = f"frame {status.get('frames', self.frames)} of {self.total_frames}"
             detail = status.get("error") or status.get("reason")
             return "diverged", f"diverged at {at}" + (f": {detail}" if detail else "")
+        if state == "done" and len(self.rows) < int(status.get("rows", 0)):
+            return "unfinished", (
+                f"metrics.csv was cut short: it ends at frame {self.frames} with "
+                f"{len(self.rows)} rows, but the run finished {status.get('frames')} frames "
+                f"with {status['rows']}"
+            )
         if not self.rows:
             return (
                 "not started",

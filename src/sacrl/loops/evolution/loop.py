@@ -25,9 +25,9 @@ from omegaconf import DictConfig
 from sacrl import checkpoint as ckpt
 from sacrl.envs import make_env, plain
 from sacrl.evaluation import Evaluator
-from sacrl.loops.common import Counters, check_finite, crossed
+from sacrl.loops.common import Counters, crossed, save_checkpoint
 from sacrl.loops.evolution.population import Result, make_pool
-from sacrl.rundir import EVAL_SEED_OFFSET, eval_render_size, init_from, prepare_run
+from sacrl.rundir import EVAL_SEED_OFFSET, eval_render_size, fit_state, init_from, prepare_run
 
 log = logging.getLogger("sacrl")
 
@@ -112,9 +112,7 @@ class EvolutionLoop:
         ckpt.set_rng_state(state["rng"])
 
     def save(self, name: str) -> None:
-        state = self.state_dict()
-        check_finite(state["algo"], self.counters.frames)  # keep the last finite checkpoint
-        ckpt.save_atomic(state, self.ckpt_dir / name, keep_previous=name == ckpt.LAST)
+        save_checkpoint(self.state_dict(), self.sink, self.ckpt_dir / name, self.counters.frames)
 
     def close(self) -> None:
         self.pool.close()
@@ -154,7 +152,7 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[EvolutionLoop]:
         loop = build_loop(cfg, run_dir, sink)
         try:
             if state is not None:
-                loop.load_state_dict(state)
+                fit_state(loop.load_state_dict, state, f"{run_dir / 'ckpt'}'s checkpoint")
                 log.info("resumed %s at frame %d", run_dir, loop.counters.frames)
             elif cfg.get("init_from"):
                 log.info("parameters from %s", init_from(loop.algo, cfg.init_from))

@@ -13,9 +13,10 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
+from sacrl import fits
 from sacrl import status as run_status
 from sacrl.envs import make_env, make_train_env
-from sacrl.errors import FolderInUse
+from sacrl.errors import ConfigError, FolderInUse
 from sacrl.evaluation import Evaluator
 from sacrl.loops.offpolicy.collect import make_collector
 from sacrl.loops.offpolicy.loop import Lane, OffPolicyLoop, Schedule
@@ -31,6 +32,7 @@ from sacrl.resuming import record_resume, resume_changes
 from sacrl.rundir import (
     EVAL_SEED_OFFSET,
     eval_render_size,
+    fit_state,
     held,
     init_from,
     prepare_run,
@@ -62,6 +64,15 @@ def make_buffer(cfg: DictConfig, device) -> TensorDictReplayBuffer:
     )
 
 
+def check_fits(cfg: DictConfig, env) -> None:
+    """Sizes this machine cannot hold are refused before they are allocated (``sacrl.fits``):
+    the replay buffer (a transition as the env's own fake step sizes it) and the networks."""
+    if "observation" in env.observation_spec.keys() and cfg.algo.get("hidden_sizes"):
+        obs, act = env.observation_spec["observation"].shape[-1], env.action_spec.shape[-1]
+        fits.check_networks(cfg.algo.hidden_sizes, int(obs), int(act))
+    fits.check_buffer(int(cfg.offpolicy.buffer_size), int(env.fake_tensordict().bytes()))
+
+
 def build_lane(
     cfg: DictConfig, run_dir: Path, sink, frames_done=0, algo_factory=None, stream=NO_STREAM
 ) -> Lane:
@@ -73,6 +84,7 @@ def build_lane(
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
     schedule = make_schedule(cfg)
     eval_env = make_env(env_cfg, seed=eval_seed, device="cpu", render_size=eval_render_size(cfg))
+    check_fits(cfg, eval_env)
     # Shapes from the unbatched eval env: a ParallelEnv's specs lead with the worker dim.
     algo = (algo_factory or seed_factory(cfg, 0, 1, {}))(eval_env, device=device)
     helper = cfg.runtime.eval_helper if cfg.eval.every else False
@@ -99,7 +111,7 @@ def start_lane(cfg, run_dir, sink, state, algo_factory=None, stream=NO_STREAM) -
     lane = build_lane(cfg, run_dir, sink, frames_done, algo_factory, stream)
     try:
         if state is not None:
-            lane.load_state_dict(state)
+            fit_state(lane.load_state_dict, state, f"{run_dir / 'ckpt'}'s checkpoint")
             log.info("resumed %s at frame %d", run_dir, frames_done)
         elif cfg.get("init_from"):
             log.info("networks from %s", init_from(lane.algo, cfg.init_from))
@@ -128,20 +140,40 @@ def lane_folders(cfg: DictConfig, run_dir: Path) -> tuple[list[Path], list[DictC
     return folders, configs, [SeedStream() for _ in seeds]
 
 
-def hold_seed_folders(folders: list[Path], configs: list[DictConfig], stack: ExitStack) -> None:
-    """A group's seed folders: each held by this process (a lone ``resume=`` of one waits
-    its turn), each config.yaml what the seed now runs (a group resume's changes, recorded
-    in its resumes.jsonl too), each status running."""
-    seeds = [int(one.seed) for one in configs]
+def hold_seed_folders(folders: list[Path], configs: list[DictConfig], stack: ExitStack) -> dict:
+    """A group's seed folders, each held by this process (a lone ``resume=`` of one waits
+    its turn), and each one's resumable changes (checked, not yet written)."""
     for folder in folders:  # every lock before any write
         stack.enter_context(held(folder))
-    for folder, one in zip(folders, configs, strict=True):
-        if (folder / "config.yaml").exists():
-            changes = resume_changes(folder, one)  # the group's resumable changes
-            if changes:
-                frames = (run_status.read(folder) or {}).get("frames")
-                record_resume(folder, one, changes, frames)
-        run_status.write(folder, "running", total_frames=int(one.total_frames), group=seeds)
+    return {folder: resume_changes(folder, one)
+            for folder, one in zip(folders, configs, strict=True)
+            if (folder / "config.yaml").exists()}  # fmt: skip
+
+
+def mark_seeds_running(lanes: list[Lane], configs: list[DictConfig], changes: dict) -> None:
+    """Once every seed's lane is built: each config.yaml what the seed now runs (a group
+    resume's changes, recorded in its resumes.jsonl too), each status running."""
+    seeds = [int(one.seed) for one in configs]
+    for lane, one in zip(lanes, configs, strict=True):
+        if changes.get(lane.run_dir):
+            record_resume(lane.run_dir, one, changes[lane.run_dir], lane.counters.frames)
+        run_status.write(lane.run_dir, "running", total_frames=int(one.total_frames),
+                         group=seeds)  # fmt: skip
+
+
+@contextmanager
+def seed_named(folder: Path, k_seeds: int) -> Iterator[None]:
+    """A seed's folder refused while a group opens: the line says which seed, that nothing
+    changed, and how to go on."""
+    try:
+        yield
+    except ConfigError as err:
+        if k_seeds == 1 or isinstance(err, FolderInUse):
+            raise
+        raise ConfigError(
+            f"{err} (seed folder {folder.name} of the group; nothing was changed: repair it, "
+            "or move it away to start that seed over, and resume the group again)"
+        ) from None
 
 
 @contextmanager
@@ -155,17 +187,19 @@ def opened_run(cfg: DictConfig, run_dir: str | Path) -> Iterator[OffPolicyLoop]:
     lanes, sinks = [], []
     locks = ExitStack()
     try:
-        if k_seeds > 1:
-            hold_seed_folders(folders, configs, locks)
+        changes = hold_seed_folders(folders, configs, locks) if k_seeds > 1 else {}
         for k, (folder, one, stream) in enumerate(zip(folders, configs, streams, strict=True)):
-            with stream.active():  # prepare_run seeds the stream with the seed, as a lone run
+            with stream.active(), seed_named(folder, k_seeds):  # prepare_run seeds the stream
                 folder, state, sink = prepare_run(one, folder)
                 sinks.append(sink)
                 factory = seed_factory(one, k, k_seeds, holder)
                 lanes.append(start_lane(one, folder, sink, state, factory, stream))
+        if k_seeds > 1:
+            mark_seeds_running(lanes, configs, changes)
         yield OffPolicyLoop(lanes, holder["group"])
-    except FolderInUse:
-        raise  # another process runs a seed's folder: its status is that process's
+    except ConfigError:
+        raise  # refused (another process holds a seed, a seed's folder disagrees with its
+        # checkpoint) before any seed's folder changed: every status stays as it was
     except BaseException as err:
         for folder in folders if k_seeds > 1 else []:
             run_status.write_failure(folder, err)

@@ -20,7 +20,7 @@ from sacrl import checkpoint as ckpt
 from sacrl import envs
 from sacrl import status as run_status
 from sacrl.evaluation import EpisodeInfo
-from sacrl.loops.common import Counters, check_finite, crossed
+from sacrl.loops.common import Counters, check_finite, crossed, save_checkpoint
 from sacrl.loops.offpolicy.collect import carrier_of, load_carrier
 from sacrl.loops.offpolicy.seeds import NO_STREAM
 
@@ -185,9 +185,7 @@ class Lane:
         ckpt.set_rng_state(state["rng"])
 
     def save(self, name: str) -> None:
-        state = self.state_dict()
-        check_finite(state["algo"], self.counters.frames)  # keep the last finite checkpoint
-        ckpt.save_atomic(state, self.ckpt_dir / name, keep_previous=name == ckpt.LAST)
+        save_checkpoint(self.state_dict(), self.sink, self.ckpt_dir / name, self.counters.frames)
 
 
 class OffPolicyLoop:
@@ -262,5 +260,6 @@ class OffPolicyLoop:
                 lane.save(ckpt.LAST)
             if len(self.lanes) > 1:
                 frames, total = lane.counters.frames, lane.s.total_frames
-                run_status.write(lane.run_dir, status, frames=frames, total_frames=total)
+                rows = lane.sink.metrics.rows
+                run_status.write(lane.run_dir, status, frames=frames, total_frames=total, rows=rows)
         return status
