@@ -259,3 +259,16 @@ def test_a_checkpoint_holding_a_class_of_an_earlier_sacrl_gets_one_line(tmp_path
     with pytest.raises(ckpt.UnsafeCheckpoint, match="was written by an earlier sacrl") as err:
         ckpt.load(tmp_path / ckpt.LAST)
     assert "sacrl.envs.stairs.Spread" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_checkpoint_loads_in_a_process_that_never_imported_tensordict(finished):
+    """tensordict registers its types with torch's weights-only loader when imported: the
+    load must not depend on whether something imported it first (a script, a notebook)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from sacrl import checkpoint as ckpt; "
+            f"print(sorted(ckpt.load({str(finished / 'ckpt' / ckpt.LAST)!r})))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-1500:]
+    assert "'buffer'" in out.stdout and "'folder'" in out.stdout

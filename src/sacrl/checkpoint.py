@@ -56,6 +56,7 @@ def safe_types() -> list:
     (the RNG states, ES's observation statistics) and MuJoCo's ``MjData`` (an env
     mid-episode; its state is a byte string that MuJoCo's own code parses, not a pickle)."""
     import mujoco
+    import tensordict  # noqa: F401 - registers its own types with torch's weights-only loader
     from numpy._core.multiarray import _reconstruct
 
     dtypes = ("float64", "float32", "int64", "int32", "uint32", "uint8", "bool")
