@@ -16,6 +16,7 @@ from pathlib import Path
 import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
+from hydra.experimental.callback import Callback
 from hydra.utils import instantiate
 from tensordict import TensorDictBase
 
@@ -181,6 +182,16 @@ def assert_resumes_as_uninterrupted(run_dir: Path, whole_cfg, whole_dir: Path, c
     assert rows(run_dir) == rows(whole_dir)
     a, b = algo_state(run_dir), algo_state(whole_dir)
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+class ReturnRecorder(Callback):
+    """A Hydra callback: writes what the task returned into the job's folder."""
+
+    def on_job_end(self, config, job_return, **kwargs) -> None:
+        import json
+
+        out = Path(config.hydra.runtime.output_dir) / "returned.json"
+        out.write_text(json.dumps(job_return.return_value))
 
 
 class RecordingLogger:

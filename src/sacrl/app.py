@@ -16,7 +16,14 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from sacrl import grid
 from sacrl.errors import ConfigError, MissingDependency
-from sacrl.resuming import refuse_occupied, resume_changes, resumed_config
+from sacrl.resuming import (
+    AUTO,
+    auto_resume,
+    read_status,
+    refuse_occupied,
+    resume_changes,
+    resumed_config,
+)
 from sacrl.schema.moved import moved_line
 from sacrl.signals import stop_requested_at_startup
 from sacrl.status import EXIT
@@ -33,13 +40,17 @@ def config_dir() -> str:
 
 
 OmegaConf.register_new_resolver(
-    "sacrl_run_dir", lambda resume, default: resume or default, replace=True
+    "sacrl_run_dir",
+    lambda resume, default: default if resume in (None, AUTO) else resume,
+    replace=True,
 )
 # Part of the default run folder name: runs started in the same second on one host get
 # different folders (a process id is unique among the processes running on a host).
 OmegaConf.register_new_resolver("sacrl_unique", lambda: str(os.getpid()), replace=True)
 OmegaConf.register_new_resolver(
-    "sacrl_hydra_subdir", lambda resume: None if resume else ".hydra", replace=True
+    "sacrl_hydra_subdir",
+    lambda resume: ".hydra" if resume in (None, AUTO) else None,
+    replace=True,
 )
 
 
@@ -92,7 +103,12 @@ def check_job(config: DictConfig, overrides: list[str]) -> None:
     from sacrl.schema import validate  # pydantic: a fifth of a second, only when checking
 
     cfg = OmegaConf.masked_copy(config, [k for k in config if k != "hydra"])
-    if cfg.get("resume"):
+    if cfg.get("resume") == AUTO:
+        validate(cfg)
+        run_dir = Path(config.hydra.run.dir)
+        if auto_resume(run_dir, cfg) == "done":
+            raise AlreadyDone(run_dir)
+    elif cfg.get("resume"):
         run_dir = Path(cfg.resume)
         cfg = resumed_config(run_dir, overrides)
         validate(cfg)
@@ -100,7 +116,14 @@ def check_job(config: DictConfig, overrides: list[str]) -> None:
     else:
         validate(cfg)
         refuse_occupied(Path(config.hydra.run.dir))
-    probe_folder(Path(cfg.resume or config.hydra.run.dir))
+    probe_folder(Path(config.hydra.run.dir if cfg.resume in (None, AUTO) else cfg.resume))
+
+
+class AlreadyDone(Exception):
+    """resume=auto on a folder whose run has finished: nothing to do."""
+
+    def __init__(self, run_dir: Path):
+        super().__init__(f"{run_dir} is done: nothing to continue")
 
 
 # A write the machine refuses (a full disk, a quota, a file-size limit, a read-only or
@@ -151,13 +174,34 @@ class CheckFirst(Callback):
     def on_run_start(self, config: DictConfig, **kwargs) -> None:
         try:
             check_job(config, list(config.hydra.overrides.task))
+        except AlreadyDone as done:
+            print(f"sacrl: {done}", flush=True)
+            sys.exit(0)
         except ConfigError as err:
             print(f"sacrl: error: {err}", file=sys.stderr)
             sys.exit(EXIT["config"])
 
 
+def _auto(cfg: DictConfig) -> tuple[DictConfig, Path, str]:
+    """``resume=auto``: this job's folder, and whether to start it, continue it or leave it
+    (a grid's jobs are checked here, a single run also before Hydra wrote anything)."""
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    mode = auto_resume(run_dir, cfg)
+    with open_dict(cfg):
+        cfg.resume = str(run_dir) if mode == "resume" else None
+    return cfg, run_dir, mode
+
+
 def _job(cfg: DictConfig) -> dict:
-    if cfg.resume:
+    if cfg.resume == AUTO:
+        cfg, run_dir, mode = _auto(cfg)
+        if mode == "done":
+            print(f"sacrl: {run_dir} is done: nothing to continue", flush=True)
+            return {"status": "done", "frames": read_status(run_dir).get("frames"),
+                    "last_eval": grid.final_eval(run_dir), "run_dir": str(run_dir)}  # fmt: skip
+        if in_grid():
+            grid_identity(cfg)
+    elif cfg.resume:
         run_dir = Path(cfg.resume)
         cfg = resumed_config(run_dir, list(HydraConfig.get().overrides.task))
     else:
@@ -185,9 +229,11 @@ def _job(cfg: DictConfig) -> dict:
 
 
 @hydra.main(config_path=config_dir(), config_name="config", version_base="1.3")
-def _hydra_main(cfg: DictConfig) -> None:
+def _hydra_main(cfg: DictConfig) -> float | None:
+    """The task: its return value, the last evaluation's mean return, is what a sweeper
+    that optimises (``hydra/sweeper=optuna``) maximises."""
     try:
-        _checked_job(cfg)
+        return _checked_job(cfg).get("last_eval")
     except BaseException:
         if stop_requested_at_startup():  # e.g. an import that a Ctrl-C cut short
             raise KeyboardInterrupt from None

@@ -57,7 +57,7 @@ def train_in_child(cfg: DictConfig, run_dir: Path) -> dict:
         run_status.write(run_dir, "failed", frames=frames, killed_by=name, error=why)
     status = run_status.read(run_dir) or {"status": "failed"}
     return {"status": status["status"], "frames": status.get("frames"),
-            "last_eval": _final_eval(run_dir), "run_dir": str(run_dir)}  # fmt: skip
+            "last_eval": final_eval(run_dir), "run_dir": str(run_dir)}  # fmt: skip
 
 
 def _free(run_dir: Path) -> bool:
@@ -74,7 +74,7 @@ def _free(run_dir: Path) -> bool:
         return True
 
 
-def _final_eval(run_dir: Path) -> float | None:
+def final_eval(run_dir: Path) -> float | None:
     try:
         with open(run_dir / "metrics.csv", newline="") as f:
             evals = [r["eval/return_mean"] for r in csv.DictReader(f) if r.get("eval/return_mean")]
@@ -93,7 +93,7 @@ def job_row(num: int, overrides: list[str], run_dir: Path) -> dict:
         "overrides": overrides,
         "status": state,
         "frames": (status or {}).get("frames"),
-        "final_eval": _final_eval(run_dir),
+        "final_eval": final_eval(run_dir),
         "error": (status or {}).get("error"),
         "folder": str(run_dir),
     }

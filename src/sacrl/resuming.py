@@ -148,6 +148,39 @@ def forbidden_change(changes: dict[str, tuple[Any, Any]]) -> tuple | None:
     return None
 
 
+AUTO = "auto"  # resume=auto: continue this command's folder if it holds its run
+
+
+def auto_resume(run_dir: Path, cfg: DictConfig) -> str:
+    """What ``resume=auto`` does with ``run_dir``: ``new`` where it holds no run, ``resume``
+    where it holds this command's run (the keys a resume may change aside), ``done`` where
+    that run has reached ``cfg.total_frames``. A folder holding another config is refused in
+    one line naming the first key that differs. Files only: no torch."""
+    if not occupied(run_dir):
+        return "new"
+    refuse_lost_config(run_dir)
+    check_resumable(run_dir)
+    changed = forbidden_change(config_changes(read_config(run_dir / "config.yaml"), cfg))
+    if changed is not None:
+        key, was, now = changed
+        raise ConfigError(
+            f"resume=auto: {run_dir} holds a run with {key}={was}, this command has "
+            f"{key}={now}; give this run its own folder (hydra.run.dir=...)"
+        )
+    status = read_status(run_dir)
+    done = status.get("status") == "done" and int(status.get("frames") or 0) >= int(
+        cfg.total_frames
+    )
+    return "done" if done else "resume"
+
+
+def read_status(run_dir: Path) -> dict:
+    try:
+        return json.loads((run_dir / "status.json").read_text())
+    except (OSError, ValueError):
+        return {}
+
+
 def refuse_lost_config(run_dir: Path) -> None:
     """A folder that trained (checkpoints or metrics) has its config.yaml: Hydra's copy in
     .hydra/ is the config the run started with, older than any extending resume."""

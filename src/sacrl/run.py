@@ -86,6 +86,8 @@ def train(cfg: DictConfig, run_dir: str | Path, validated: bool = False) -> dict
                 # folder, its status included, stays as it was
             run_status.write_failure(run_dir, err)
             raise
+        except SystemExit:
+            raise  # a launcher's own exit after the stop (submitit's requeue): no failure
         except BaseException as err:
             run_status.write_failure(run_dir, err)
             raise

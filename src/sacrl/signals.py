@@ -1,6 +1,7 @@
-"""Ctrl-C, SIGTERM and SIGHUP (a closed terminal or ssh session) ask the loop to stop at the
-end of its iteration, so it can write a final checkpoint and flush every logger. A second
-Ctrl-C stops at once.
+"""Ctrl-C, SIGTERM, SIGHUP (a closed terminal or ssh session), SIGUSR1 and SIGUSR2 (a
+cluster's warning before a time limit or a preemption) ask the loop to stop at the end of
+its iteration, so it can write a final checkpoint and flush every logger. A second Ctrl-C
+stops at once.
 
 While ``python -m sacrl`` starts up (imports, the run's envs and networks), Ctrl-C stops it
 at once with a KeyboardInterrupt, and is recorded too (``watch_startup``; SIGTERM and
@@ -22,7 +23,11 @@ import signal
 import threading
 import time
 
-SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+# SIGUSR1 and SIGUSR2: what SLURM (--signal) and submitit send before a time limit or a
+# preemption. A handler that was there before (submitit's, which requeues the job) is
+# called once the run has stopped and written its checkpoint.
+REQUEUE = (signal.SIGUSR1, signal.SIGUSR2)
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, *REQUEUE)
 _startup = {"requested": False}
 
 
@@ -45,6 +50,7 @@ class GracefulStop:
     def __init__(self):
         self._flag = False
         self._previous: dict = {}
+        self._received: int | None = None
 
     def requested(self) -> bool:
         return self._flag
@@ -53,6 +59,7 @@ class GracefulStop:
         if self._flag and signum == signal.SIGINT:
             raise KeyboardInterrupt
         self._flag = True
+        self._received = signum
 
     def __enter__(self) -> GracefulStop:
         """Takes over from ``watch_startup``: a request made while starting up that a library
@@ -67,6 +74,9 @@ class GracefulStop:
     def __exit__(self, *exc) -> None:
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
+        before = self._previous.get(self._received)
+        if self._received in REQUEUE and callable(before):
+            before(self._received, None)  # e.g. submitit's: requeue, the checkpoint written
 
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
