@@ -12,6 +12,8 @@ seed: 0
 # The budget and the checkpoint period, in env frames, for every algorithm.
 total_frames: 20000
 ckpt_every: 10000          # ckpt/last.pt (also written at the end and on Ctrl-C/SIGTERM)
+ckpt_keep_every: 0         # a multiple of ckpt_every: those checkpoints also kept as
+                           # ckpt/at_<frames>.pt, points to branch from (0 = none)
 
 eval:                      # the deterministic evaluation, in both loops
   every: 2500              # env frames between evaluations (0 = never); ES evaluates after
@@ -33,6 +35,9 @@ offpolicy:
 
 progress: auto             # progress bar: auto (only on a terminal) | true | false
 resume: null               # a run folder to continue: python -m sacrl resume=outputs/...
+branch: null               # a run folder (or <folder>@<frames>) whose whole state a NEW run
+                           # continues from, in its own folder, with the env's leg schedule,
+                           # the budget and the periods free to change (docs/run-folder.md)
 init_from: null            # a run folder or checkpoint whose algo state (networks, temperature,
                            # optimisers) a NEW run starts from, with a fresh buffer and counters;
                            # ignored when resuming (resume wins)

@@ -19,6 +19,7 @@ from sacrl.errors import ConfigError, MissingDependency
 from sacrl.resuming import (
     AUTO,
     auto_resume,
+    branched_config,
     read_status,
     refuse_occupied,
     resume_changes,
@@ -113,6 +114,10 @@ def check_job(config: DictConfig, overrides: list[str]) -> None:
         cfg = resumed_config(run_dir, overrides)
         validate(cfg)
         resume_changes(run_dir, cfg)
+    elif cfg.get("branch"):
+        cfg = branched_config(cfg.branch, overrides)
+        validate(cfg)
+        refuse_occupied(Path(config.hydra.run.dir))
     else:
         validate(cfg)
         refuse_occupied(Path(config.hydra.run.dir))
@@ -204,6 +209,9 @@ def _job(cfg: DictConfig) -> dict:
     elif cfg.resume:
         run_dir = Path(cfg.resume)
         cfg = resumed_config(run_dir, list(HydraConfig.get().overrides.task))
+    elif cfg.get("branch"):
+        run_dir = Path(HydraConfig.get().runtime.output_dir)
+        cfg = branched_config(cfg.branch, list(HydraConfig.get().overrides.task))
     else:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
         if in_grid():
@@ -311,7 +319,7 @@ def resume_args(args: list[str]) -> list[str]:
     that the defaults lack (ES's ``algo.workers``) would fail there; ``resumed_config`` takes
     them as plain ``key=value`` on the saved config. Group choices (``algo=td3``), top-level
     keys and Hydra's own stay as they are."""
-    if not any(a.startswith("resume=") for a in args):
+    if not any(a.startswith(("resume=", "branch=")) for a in args):
         return args
     return [f"++{a}" if _in_a_group(a) else a for a in args]
 

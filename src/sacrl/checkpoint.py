@@ -117,6 +117,14 @@ def save_atomic(state: dict, path: str | Path, keep_previous: bool = False) -> N
         raise
 
 
+def keep_copy(path: Path, frames: int) -> Path:
+    """``ckpt/at_<frames>.pt``: the checkpoint just written, kept (a hard link: no copy)."""
+    kept = path.with_name(f"at_{frames:09d}.pt")
+    kept.unlink(missing_ok=True)
+    os.link(path, kept)
+    return kept
+
+
 def load(path: str | Path) -> dict:
     """A checkpoint, its checksum checked (files written before checksums load as they are)."""
     path = Path(path)

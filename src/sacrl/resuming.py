@@ -22,14 +22,20 @@ RESUMES = "resumes.jsonl"
 # else must not make sacrl import and call their code. A user's own algorithm, logger or
 # loss package is added with SACRL_TRUSTED_TARGETS=pkg[,pkg...].
 TRUSTED = ("sacrl", "torchrl", "torch.nn")
-# What a resume may change: the budget, the periods, loggers, progress, threads, whether the
-# evaluation's helper process runs and how many processes ES's population is spread over
-# (its generations do not depend on it: tests/test_es_loop.py). Anything else would make the
-# folder's results a mix of two configs. A dotted name allows that key alone, a plain one
-# its subtree.
-RESUMABLE = ("total_frames", "offpolicy.log_every", "eval.every", "ckpt_every", "logger",
-             "progress", "runtime.threads", "runtime.eval_helper", "algo.workers")  # fmt: skip
-NOT_SETTINGS = ("resume", "init_from")  # the command's own keys, not the run's
+# What a resume may change: the budget, the periods (and which checkpoints are kept),
+# loggers, progress, threads, whether the evaluation's helper process runs and how many
+# processes ES's population is spread over (its generations do not depend on it:
+# tests/test_es_loop.py). Anything else would make the folder's results a mix of two
+# configs. A name allows that key and its subtree.
+RESUMABLE = ("total_frames", "offpolicy.log_every", "eval.every", "ckpt_every", "ckpt_keep_every",
+             "logger", "progress", "runtime.threads", "runtime.eval_helper",
+             "algo.workers")  # fmt: skip
+NOT_SETTINGS = ("resume", "init_from", "branch")  # the command's own keys, not the run's
+# What a branch (``branch=<run>``: a new run from another run's whole state) may change
+# beside what a resume may: the env's leg schedule (report 001's "change the world and go
+# on"), which starts new episodes at the branch point.
+BRANCHABLE = (*RESUMABLE, "env.name", "env.kwargs.disabled_legs", "env.disable_at",
+              "env.info_keys")  # fmt: skip
 
 
 def occupied(run_dir: Path) -> bool:
@@ -50,7 +56,7 @@ def _flat(cfg) -> dict[str, Any]:
     container = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
     out: dict[str, Any] = {}
     for key, value in container.items():
-        if isinstance(value, dict) and value and key != "logger":
+        if isinstance(value, dict) and key != "logger":  # an empty one holds no setting
             out.update({f"{key}.{k}": v for k, v in _flat(value).items()})
         else:
             out[key] = value
@@ -140,12 +146,44 @@ def config_changes(old_cfg, new_cfg) -> dict[str, tuple[Any, Any]]:
     return {k: v for k, v in sorted(changes.items()) if v[0] != v[1]}
 
 
-def forbidden_change(changes: dict[str, tuple[Any, Any]]) -> tuple | None:
-    """The first (key, old, new) of ``config_changes`` that a resume may not make."""
+def forbidden_change(changes: dict[str, tuple[Any, Any]], allowed=RESUMABLE) -> tuple | None:
+    """The first (key, old, new) of ``config_changes`` outside ``allowed`` (a name allows
+    its subtree)."""
     for key, (was, now) in changes.items():
-        if key not in RESUMABLE and key.split(".")[0] not in RESUMABLE + NOT_SETTINGS:
+        if not any(key == name or key.startswith(name + ".")
+                   for name in (*allowed, *NOT_SETTINGS)):  # fmt: skip
             return key, was, now
     return None
+
+
+def parse_branch(spec: str) -> tuple[Path, int | None]:
+    """``<run folder>`` or ``<run folder>@<frames>``: the parent and the checkpoint's frame."""
+    folder, sep, frames = str(spec).rpartition("@") if "@" in str(spec) else (spec, "", "")
+    if sep and not frames.isdigit():
+        raise ConfigError(f"branch={spec} is invalid: after @ comes a frame count")
+    parent = Path(folder)
+    if not (parent / "config.yaml").exists():
+        raise ConfigError(f"branch={spec} is invalid: {parent} holds no sacrl run (no config.yaml)")
+    return parent, int(frames) if sep else None
+
+
+def branched_config(spec: str, overrides: list[str]) -> DictConfig:
+    """A branch's config: its parent's config.yaml with the command line's value overrides,
+    refused in one line where they change a key outside ``BRANCHABLE``."""
+    parent, _ = parse_branch(spec)
+    extra = [o.removeprefix("+") if "." in o.split("=", 1)[0] else o  # +env.kwargs.x=... too
+             for o in overrides if not o.startswith("branch=")]  # fmt: skip
+    cfg = resumed_config(parent, extra)
+    cfg.resume, cfg.branch, cfg.init_from = None, str(spec), None
+    changed = forbidden_change(config_changes(read_config(parent / "config.yaml"), cfg),
+                               BRANCHABLE)  # fmt: skip
+    if changed is not None:
+        key, was, now = changed
+        raise ConfigError(
+            f"{key}={now} is invalid on a branch: its parent was trained with {key}={was}, and "
+            f"a branch may change only {', '.join(BRANCHABLE)}; start a new run instead"
+        )
+    return cfg
 
 
 AUTO = "auto"  # resume=auto: continue this command's folder if it holds its run

@@ -19,6 +19,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from sacrl import checkpoint as ckpt
+from sacrl.branch import branch_state
 from sacrl.errors import ConfigError, FolderInUse
 from sacrl.loggers import make_loggers
 from sacrl.metrics import MetricsFile, read_metrics
@@ -38,6 +39,7 @@ class Sink:
         self.metrics.truncate_after(initial_frames)
         config = OmegaConf.to_container(cfg, resolve=True)
         self.config = config
+        self.keep_every = int(cfg.get("ckpt_keep_every") or 0)  # loops.common.save_checkpoint
         self.loggers = make_loggers(config.get("logger"), run_dir, config)
         self.bar = Progress(cfg.total_frames, initial_frames, cfg.get("progress", "auto"))
         self.last_eval: float | None = None
@@ -160,7 +162,9 @@ def prepare_run(cfg: DictConfig, run_dir: str | Path) -> tuple[Path, dict | None
     set_threads(cfg.runtime.threads)
     seed_everything(cfg.seed)
     state = ckpt.load_last(run_dir / "ckpt")
-    if state is None:
+    if state is None and cfg.get("branch"):
+        state = branch_state(run_dir, cfg)  # its first start: the parent's state
+    elif state is None:
         _refuse_lost_checkpoint(run_dir)
     else:
         check_folder(run_dir, cfg, state)

@@ -61,3 +61,5 @@ def save_checkpoint(state: dict, sink, path: Path, frames: int) -> None:
     check_finite(state["algo"], frames)
     state["folder"] = sink.folder_state()
     ckpt.save_atomic(state, path, keep_previous=path.name == ckpt.LAST)
+    if path.name == ckpt.LAST and sink.keep_every and frames % sink.keep_every == 0:
+        ckpt.keep_copy(path, frames)  # ckpt_keep_every: a branch point (branch=<run>@frames)

@@ -92,8 +92,10 @@ class Run(Strict):
     seed: Annotated[int, Field(ge=0)]  # numpy and gymnasium seeds are unsigned
     total_frames: PositiveInt
     ckpt_every: Count  # 0 = never (a period of frames)
+    ckpt_keep_every: Count = 0  # checkpoints kept at multiples of it (0 = none)
     progress: Literal["auto"] | bool
     resume: str | None
+    branch: str | None = None
     init_from: str | None
     eval: Eval
     offpolicy: OffPolicy  # algo=es does not read it
