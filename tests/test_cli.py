@@ -21,9 +21,17 @@ def test_runs_from_another_directory_and_says_where(tmp_path):
     out = sacrl(*TINY, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert "results in" in out.stdout
-    run_dir = Path(out.stdout.split("results in")[-1].strip())
+    run_dir = Path(out.stdout.split("results in")[-1].splitlines()[0].strip())
     assert run_dir.is_relative_to(tmp_path / "outputs")
     assert (run_dir / "metrics.csv").exists() and (run_dir / ".hydra" / "config.yaml").exists()
+    assert f"next: python -m sacrl.report {run_dir}" in out.stdout  # what to do with it
+
+
+def test_a_misspelt_key_gets_one_line_with_the_key_it_meant(tmp_path):
+    for typo, meant in (("total_frame=5000", "total_frames?"), ("evall.every=5", "eval.every?")):
+        out = sacrl(typo, cwd=tmp_path)
+        assert out.returncode == 2 and out.stderr.strip().endswith(f"did you mean {meant}")
+        assert len(out.stderr.strip().splitlines()) == 1 and not (tmp_path / "outputs").exists()
 
 
 def test_unknown_algo_lists_the_choices(tmp_path):
@@ -101,7 +109,7 @@ def test_two_runs_started_in_the_same_second_get_their_own_folders(tmp_path):
     ]  # fmt: skip
     outs = [p.communicate(timeout=300) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [err for _, err in outs]
-    folders = [Path(out.split("results in")[-1].strip()) for out, _ in outs]
+    folders = [Path(out.split("results in")[-1].splitlines()[0].strip()) for out, _ in outs]
     assert folders[0] != folders[1]
     for folder, seed in zip(folders, (1, 2), strict=True):
         assert f"seed: {seed}\n" in (folder / "config.yaml").read_text()
@@ -112,7 +120,7 @@ def test_the_log_is_plain_text_and_names_the_seed_and_folder_first(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "\033[" not in out.stdout + out.stderr  # no ANSI colour codes from TorchRL
     assert out.stdout.splitlines()[0].startswith("sacrl: run folder ")
-    run_dir = Path(out.stdout.split("results in")[-1].strip())
+    run_dir = Path(out.stdout.split("results in")[-1].splitlines()[0].strip())
     log = (run_dir / "app.log").read_text()
     assert "\033[" not in log and "seed 7, frames 150: eval return" in log
 

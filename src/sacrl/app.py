@@ -233,7 +233,18 @@ def _job(cfg: DictConfig) -> dict:
         + (f", last eval return {last:.2f}" if last is not None else "")
     )
     print(f"sacrl: results in {run_dir.resolve()}")
+    if not in_grid():
+        print(f"sacrl: next: {next_commands(run_dir, cfg)}")
     return summary
+
+
+def next_commands(run_dir: Path, cfg: DictConfig) -> str:
+    """What a user does with a finished run: its report, its policy, its curves."""
+    where = run_dir.resolve()
+    out = [f"python -m sacrl.report {where}", f"python -m sacrl.evaluate {where} video=true"]
+    if "tensorboard" in (cfg.get("logger") or {}):
+        out.append(f"tensorboard --logdir {where / 'tb'}")
+    return " | ".join(out)
 
 
 @hydra.main(config_path=config_dir(), config_name="config", version_base="1.3")
@@ -329,10 +340,30 @@ def _in_a_group(arg: str) -> bool:
     return bool(sep) and "." in key and not key.startswith(("+", "~", "-", "hydra."))
 
 
+def unknown_top_key(args: list[str]) -> str | None:
+    """The line for an override whose top-level key sacrl's config lacks (``total_frame=``),
+    before Hydra answers it with its advice to add the key with ``+``."""
+    conf = Path(config_dir())
+    top = {str(k) for k in OmegaConf.load(conf / "config.yaml")} | {
+        p.name for p in conf.iterdir() if p.is_dir()
+    }
+    for arg in args:
+        key, sep, value = arg.partition("=")
+        if sep and not key.startswith(("+", "~", "-", "hydra")) and "/" not in key:
+            head, dot, rest = key.partition(".")
+            if head not in top:
+                import difflib
+
+                near = difflib.get_close_matches(head, sorted(top - {"defaults"}), n=1)
+                line = f"{key}={value} is invalid: {head} is not a key of sacrl's config"
+                return line + (f"; did you mean {near[0]}{dot}{rest}?" if near else "")
+    return None
+
+
 def main() -> int:
-    moved = moved_key(sys.argv[1:])
-    if moved is not None:
-        print(f"sacrl: error: {moved}", file=sys.stderr)
+    line = moved_key(sys.argv[1:]) or unknown_top_key(sys.argv[1:])
+    if line is not None:
+        print(f"sacrl: error: {line}", file=sys.stderr)
         return EXIT["config"]
     sys.argv[1:] = resume_args(sys.argv[1:])
     _hydra_main()

@@ -191,4 +191,9 @@ class GridRecord(Callback):
         write_summary(Path(str(config.hydra.sweep.dir)))
 
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
-        _exit["code"] = exit_code(write_summary(Path(str(config.hydra.sweep.dir))))
+        sweep = Path(str(config.hydra.sweep.dir)).resolve()
+        rows = write_summary(sweep)
+        _exit["code"] = exit_code(rows)
+        done = sum(r["status"] == "done" for r in rows)
+        print(f"sacrl: grid {done} of {len(rows)} jobs done, summary in {sweep / TABLE}")
+        print(f"sacrl: next: python -m sacrl.report {sweep}")

@@ -67,7 +67,7 @@ def _line(errors: list[dict], model: type[BaseModel], data: Any, at: tuple) -> s
     field = [*at, *names[: _field_depth(loc)]]
     key = ".".join(map(str, field))
     if error["type"] == "extra_forbidden":
-        return _unknown(key, error["input"], _known_keys(model, names[:-1]))
+        return unknown_line(key, error["input"], _known_keys(model, names[:-1]))
     if error["type"] == "missing":
         return f"{key} is missing: every key needs a value (the defaults are in conf/)"
     value = _value_at(data, loc[: _field_depth(loc)])
@@ -179,7 +179,8 @@ def _model_in(annotation: Any) -> type[BaseModel] | None:
     return None
 
 
-def _unknown(key: str, value: Any, known: list[str]) -> str:
+def unknown_line(key: str, value: Any, known: list[str]) -> str:
+    """The line for a key sacrl's config lacks: where it moved, or the nearest known key."""
     moved = moved_line(key, value)
     if moved is not None:
         return moved
