@@ -25,6 +25,7 @@ def test_runs_from_another_directory_and_says_where(tmp_path):
     assert run_dir.is_relative_to(tmp_path / "outputs")
     assert (run_dir / "metrics.csv").exists() and (run_dir / ".hydra" / "config.yaml").exists()
     assert f"next: python -m sacrl.report {run_dir}" in out.stdout  # what to do with it
+    assert "Callback" not in out.stderr and not (tmp_path / "outputs" / "multirun").exists()
 
 
 def test_a_misspelt_key_gets_one_line_with_the_key_it_meant(tmp_path):

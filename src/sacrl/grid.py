@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from hydra.experimental.callback import Callback
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from sacrl import status as run_status
@@ -188,7 +189,8 @@ class GridRecord(Callback):
             signal.signal(sig, _StopBetweenJobs())
 
     def on_job_end(self, config: DictConfig, job_return, **kwargs) -> None:
-        write_summary(Path(str(config.hydra.sweep.dir)))
+        if config.hydra.mode == RunMode.MULTIRUN:  # Hydra calls it for a single run too
+            write_summary(Path(str(config.hydra.sweep.dir)))
 
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
         sweep = Path(str(config.hydra.sweep.dir)).resolve()
