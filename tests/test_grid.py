@@ -146,6 +146,7 @@ def test_a_grid_with_a_diverged_job_exits_non_zero_and_its_summary_says_so(tmp_p
     assert "| diverged |" in (tmp_path / "g" / "grid.md").read_text()
 
 
+@pytest.mark.slow  # about 25 s each
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["sigterm", "ctrl-c"])
 def test_a_signal_stops_a_sequential_grid_with_the_remaining_jobs_not_started(tmp_path, sig):
     sweep = tmp_path / "g"

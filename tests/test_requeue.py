@@ -83,6 +83,7 @@ def test_resume_auto_continues_leaves_done_and_refuses_another_config(tmp_path):
     assert (killed / "metrics.csv").read_bytes() == before
 
 
+@pytest.mark.slow  # about 40 s: two grids and a lone run
 def test_a_killed_grid_relaunched_with_resume_auto_finishes_every_job(tmp_path):
     sweep, alone = tmp_path / "g", tmp_path / "alone"
     command = ["-m", "seed=0,1", *LONG, "resume=auto", f"hydra.sweep.dir={sweep}"]
