@@ -15,12 +15,12 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from sacrl import grid
+from sacrl import status as run_status
 from sacrl.errors import ConfigError, MissingDependency
 from sacrl.resuming import (
     AUTO,
     auto_resume,
     branched_config,
-    read_status,
     refuse_occupied,
     resume_changes,
     resumed_config,
@@ -202,7 +202,7 @@ def _job(cfg: DictConfig) -> dict:
         cfg, run_dir, mode = _auto(cfg)
         if mode == "done":
             print(f"sacrl: {run_dir} is done: nothing to continue", flush=True)
-            return {"status": "done", "frames": read_status(run_dir).get("frames"),
+            return {"status": "done", "frames": (run_status.read(run_dir) or {}).get("frames"),
                     "last_eval": grid.final_eval(run_dir), "run_dir": str(run_dir)}  # fmt: skip
         if in_grid():
             grid_identity(cfg)

@@ -14,6 +14,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from sacrl import __version__
+from sacrl import status as run_status
 from sacrl.errors import ConfigError
 from sacrl.version import check_resumable, commit
 
@@ -205,18 +206,11 @@ def auto_resume(run_dir: Path, cfg: DictConfig) -> str:
             f"resume=auto: {run_dir} holds a run with {key}={was}, this command has "
             f"{key}={now}; give this run its own folder (hydra.run.dir=...)"
         )
-    status = read_status(run_dir)
+    status = run_status.read(run_dir) or {}
     done = status.get("status") == "done" and int(status.get("frames") or 0) >= int(
         cfg.total_frames
     )
     return "done" if done else "resume"
-
-
-def read_status(run_dir: Path) -> dict:
-    try:
-        return json.loads((run_dir / "status.json").read_text())
-    except (OSError, ValueError):
-        return {}
 
 
 def refuse_lost_config(run_dir: Path) -> None:
