@@ -32,6 +32,7 @@ from sacrl.envs import drake_reach as _drake_reach  # noqa: F401
 from sacrl.envs import reacher as _reacher  # noqa: F401  (registers sacrl/Reacher-v0)
 from sacrl.envs import snapshot as _snapshot
 from sacrl.envs import stairs as _stairs  # noqa: F401
+from sacrl.envs import stairs_report as _stairs_report  # noqa: F401
 from sacrl.envs.snapshot import gym_env  # noqa: F401  (the gymnasium env under a TorchRL one)
 
 

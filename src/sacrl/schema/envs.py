@@ -67,6 +67,20 @@ class StairsKwargs(AntKwargs):
     terminate_at_target: bool = NOT_GIVEN
 
 
+class StairsReportKwargs(Kwargs):
+    """Report 004's stairs as its code has them: the arguments its constructor names."""
+
+    episode_limit: ClassVar[int] = 10_000
+    forward_reward_weight: float = NOT_GIVEN
+    ctrl_cost_weight: NonNegative = NOT_GIVEN
+    healthy_reward: float = NOT_GIVEN
+    distance_penalty: NonNegative = NOT_GIVEN
+    healthy_min_z: float = NOT_GIVEN
+    healthy_z_above_target: float = NOT_GIVEN
+    terminate_when_unhealthy: bool = NOT_GIVEN
+    reset_noise_scale: NonNegative = NOT_GIVEN
+
+
 class ReacherKwargs(MujocoKwargs):
     """gymnasium's Reacher-v5 arguments and sacrl's success tolerance."""
 
@@ -105,6 +119,7 @@ class DrakeReachKwargs(Kwargs):
 KWARGS: dict[str, type[Kwargs]] = {
     "sacrl/AntLegs-v0": AntLegsKwargs,
     "sacrl/AntStairs-v0": StairsKwargs,
+    "sacrl/AntStairsReport-v0": StairsReportKwargs,
     "sacrl/Reacher-v0": ReacherKwargs,
     "sacrl/DrakeReach-v0": DrakeReachKwargs,
 }
