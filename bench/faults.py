@@ -493,13 +493,13 @@ def grid_stop(tmp: Path) -> tuple[bool, str]:
         sweep = tmp / f"grid_stop_{sig.name}"
         proc = sacrl("-m", "seed=0,1,2", *TINY, "total_frames=200000", "ckpt_every=0",
                      f"hydra.sweep.dir={sweep}", cwd=tmp, wait=False)  # fmt: skip
-        wait_for(sweep / "0" / "metrics.csv")
+        wait_for(sweep / "seed=0" / "metrics.csv")
         proc.send_signal(sig)
         proc.communicate(timeout=120)
         jobs = json.loads((sweep / "grid.json").read_text())["jobs"]
         states = [j["status"] for j in jobs]
         seen.append(proc.returncode == 3 and states == ["interrupted", "not started", "not started"]
-                    and not (sweep / "1").exists())  # fmt: skip
+                    and not (sweep / "seed=1").exists())  # fmt: skip
     return all(seen), f"stopped as one: {seen}"
 
 
@@ -528,8 +528,8 @@ def grid_killed_worker(tmp: Path) -> tuple[bool, str]:
     sweep = tmp / "grid_kill"
     proc = sacrl("-m", "seed=0,1,2", *TINY, "total_frames=3000", "hydra/launcher=joblib",
                  "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}", cwd=tmp, wait=False)  # fmt: skip  # noqa: E501
-    wait_for(sweep / "0" / "metrics.csv")
-    lock = (sweep / "0" / ".lock").read_text().split()
+    wait_for(sweep / "seed=0" / "metrics.csv")
+    lock = (sweep / "seed=0" / ".lock").read_text().split()
     if lock and lock[0] == "pid":
         os.kill(int(lock[1]), signal.SIGKILL)
     proc.communicate(timeout=600)

@@ -52,7 +52,7 @@ hydra:
     dir: ${sacrl_run_dir:${resume},outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${sacrl_unique:}}
   sweep:
     dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}
+    subdir: ${sacrl_job_dir:${hydra.job.num},${hydra.overrides.task},${hydra.sweep.dir}}  # seed=1
   output_subdir: ${sacrl_hydra_subdir:${resume}}
   job:
     chdir: false

@@ -28,7 +28,7 @@ GRID = ["algo=sac,td3", "seed=0,1"]
 
 
 def members(sweep: Path) -> list[Path]:
-    return sorted(p for p in sweep.iterdir() if p.is_dir() and p.name.isdigit())
+    return sorted(p for p in sweep.iterdir() if (p / ".hydra" / "overrides.yaml").exists())
 
 
 def last_eval(run_dir: Path) -> float:
@@ -55,6 +55,8 @@ def basic_grid(tmp_path_factory) -> Path:
 def test_basic_grid_leaves_one_finished_folder_per_member(basic_grid):
     runs = members(basic_grid)
     assert len(runs) == 4
+    # each folder named by what varies between the jobs, not by a number
+    assert {r.name for r in runs} == {f"algo={a},seed={s}" for a in ("sac", "td3") for s in (0, 1)}
     combos = {
         (config_value(r, "seed"), (r / ".hydra" / "overrides.yaml").read_text()) for r in runs
     }
@@ -123,7 +125,7 @@ def test_a_failed_member_is_recorded_and_the_others_finish(tmp_path):
         cwd=tmp_path,
     )
     assert out.returncode == 1 and "Traceback" not in out.stderr  # a job of it failed
-    good, bad = members(tmp_path / "g")
+    good, bad = (tmp_path / "g" / f"offpolicy.batch_size={n}" for n in (32, 0))
     summary = json.loads((tmp_path / "g" / "grid.json").read_text())["jobs"]
     assert [(j["job"], j["status"]) for j in summary] == [(0, "done"), (1, "failed")]
     assert "offpolicy.batch_size=0" in summary[1]["overrides"]
@@ -155,17 +157,17 @@ def test_a_signal_stops_a_sequential_grid_with_the_remaining_jobs_not_started(tm
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)  # fmt: skip
     deadline = time.time() + 120
-    while not (sweep / "0" / "metrics.csv").exists() and time.time() < deadline:
+    while not (sweep / "seed=0" / "metrics.csv").exists() and time.time() < deadline:
         time.sleep(0.2)
     proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 3, stderr[-2000:]
-    assert not (sweep / "1").exists() and not (sweep / "2").exists()
+    assert not (sweep / "seed=1").exists() and not (sweep / "seed=2").exists()
     jobs = json.loads((sweep / "grid.json").read_text())["jobs"]
     assert [j["status"] for j in jobs] == ["interrupted", "not started", "not started"]
     assert all(f"seed={i}" in j["overrides"] for i, j in enumerate(jobs))
     assert "| 1 | seed=1 | not started |" in (sweep / "grid.md").read_text()  # what varies
-    assert json.loads((sweep / "0" / "status.json").read_text())["status"] == "interrupted"
+    assert json.loads((sweep / "seed=0" / "status.json").read_text())["status"] == "interrupted"
 
 
 @pytest.mark.slow  # about 40 s
@@ -177,15 +179,15 @@ def test_a_joblib_job_killed_with_sigkill_is_recorded_and_the_others_finish(tmp_
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     deadline = time.time() + 120
-    while not (sweep / "0" / "metrics.csv").exists() and time.time() < deadline:
+    while not (sweep / "seed=0" / "metrics.csv").exists() and time.time() < deadline:
         time.sleep(0.1)
-    holder = (sweep / "0" / ".lock").read_text().split()  # "pid <n> on <host> since ..."
+    holder = (sweep / "seed=0" / ".lock").read_text().split()  # "pid <n> on <host> since ..."
     os.kill(int(holder[1]), signal.SIGKILL)  # the process that holds the run: the OOM
     _, stderr = proc.communicate(timeout=600)  # killer's pick
     assert proc.returncode == 1, stderr[-2000:]
     jobs = json.loads((sweep / "grid.json").read_text())["jobs"]
     assert [j["status"] for j in jobs] == ["killed", "done", "done"]
-    assert "SIGKILL" in json.loads((sweep / "0" / "status.json").read_text())["error"]
+    assert "SIGKILL" in json.loads((sweep / "seed=0" / "status.json").read_text())["error"]
 
 
 def test_a_job_left_running_by_a_dead_process_is_summarised_as_killed(tmp_path):
@@ -197,7 +199,7 @@ def test_a_job_left_running_by_a_dead_process_is_summarised_as_killed(tmp_path):
     with held(tmp_path):  # a live process holds it
         assert job_row(0, ["seed=0"], tmp_path)["status"] == "running"
     assert job_row(0, ["seed=0"], tmp_path)["status"] == "killed"  # nobody does
-    assert job_row(1, ["seed=1"], tmp_path / "1")["status"] == "not started"
+    assert job_row(1, ["seed=1"], tmp_path / "seed=1")["status"] == "not started"
 
 
 @pytest.mark.slow  # about 20 s; CI runs it with the slow tests

@@ -16,6 +16,7 @@ import pytest
 import torch
 
 from sacrl import checkpoint as ckpt
+from sacrl.grid import job_folder
 from sacrl.signals import GracefulStop
 from tests.conftest import TINY
 from tests.helpers import algo_state, rows, sacrl, sacrl_until_checkpoint
@@ -92,21 +93,24 @@ def test_a_killed_grid_relaunched_with_resume_auto_finishes_every_job(tmp_path):
     deadline, seen = time.time() + 300, 0
     while seen < 200 and time.time() < deadline:  # job 0 done, job 1 part-way
         time.sleep(0.05)
-        if (sweep / "1" / "ckpt" / ckpt.LAST).exists():
-            seen = ckpt.load(sweep / "1" / "ckpt" / ckpt.LAST)["counters"]["frames"]
+        if (sweep / "seed=1" / "ckpt" / ckpt.LAST).exists():
+            seen = ckpt.load(sweep / "seed=1" / "ckpt" / ckpt.LAST)["counters"]["frames"]
     proc.kill()
     proc.wait()
-    assert seen >= 200 and json.loads((sweep / "0" / "status.json").read_text())["status"] == "done"
-    first = (sweep / "0" / "metrics.csv").read_bytes()
+    assert (
+        seen >= 200
+        and json.loads((sweep / "seed=0" / "status.json").read_text())["status"] == "done"
+    )
+    first = (sweep / "seed=0" / "metrics.csv").read_bytes()
 
     out = sacrl(*command, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert (sweep / "0" / "metrics.csv").read_bytes() == first  # left alone
+    assert (sweep / "seed=0" / "metrics.csv").read_bytes() == first  # left alone
     assert "is done: nothing to continue" in out.stdout
     out = sacrl(*LONG, "seed=1", f"hydra.run.dir={alone}", cwd=tmp_path)  # job 1, unbroken
     assert out.returncode == 0, out.stderr[-2000:]
-    assert rows(sweep / "1") == rows(alone)
-    a, b = algo_state(sweep / "1"), algo_state(alone)
+    assert rows(sweep / "seed=1") == rows(alone)
+    a, b = algo_state(sweep / "seed=1"), algo_state(alone)
     assert all(torch.equal(a[k], b[k]) for k in a)
     jobs = json.loads((sweep / "grid.json").read_text())["jobs"]
     assert [j["status"] for j in jobs] == ["done", "done"]
@@ -140,7 +144,11 @@ def test_a_submitit_job_signalled_and_requeued_ends_as_an_uninterrupted_one(tmp_
          f"hydra.sweep.dir={sweep}"],
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    job, deadline, seen = sweep / "0", time.time() + 300, 0
+    deadline, seen = time.time() + 300, 0
+    while not (sweep / "grid_plan.json").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    plan = json.loads((sweep / "grid_plan.json").read_text())
+    job = sweep / job_folder(0, plan[0], sweep)  # a lone job's folder: all its overrides
     while seen < 500 and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
         if (job / "ckpt" / ckpt.LAST).exists():

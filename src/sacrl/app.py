@@ -48,6 +48,12 @@ OmegaConf.register_new_resolver(
 # Part of the default run folder name: runs started in the same second on one host get
 # different folders (a process id is unique among the processes running on a host).
 OmegaConf.register_new_resolver("sacrl_unique", lambda: str(os.getpid()), replace=True)
+# A grid job's folder, named by its overrides (grid.job_folder).
+OmegaConf.register_new_resolver(
+    "sacrl_job_dir",
+    lambda num, overrides, sweep: grid.job_folder(int(num), list(overrides), Path(sweep)),
+    replace=True,
+)
 OmegaConf.register_new_resolver(
     "sacrl_hydra_subdir",
     lambda resume: ".hydra" if resume in (None, AUTO) else None,

@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import csv
 import fcntl
+import hashlib
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -39,6 +41,39 @@ def planned_jobs(config: DictConfig) -> list[list[str]] | None:
 
     parsed = OverridesParser.create().parse_overrides(list(config.hydra.overrides.task))
     return [job for batch in BasicSweeper.split_arguments(parsed, None) for job in batch]
+
+
+# Keys left out of a job folder's name: a relaunch with resume=auto (or another progress
+# setting) finds the folders the first launch made.
+UNNAMED = ("resume", "progress")
+_UNSAFE = re.compile(r"[^A-Za-z0-9._,=+\-\[\]@:]")
+
+
+def job_folder(num: int, overrides: list[str], sweep: Path | None = None) -> str:
+    """A grid job's folder name: its overrides that vary between the grid's planned jobs
+    (``grid_plan.json`` in ``sweep``; all of them for a sweeper that plans as it goes),
+    without ``+`` prefixes (a resume's ``++``: ``app.resume_args``), sorted
+    (``algo=td3,seed=1``), with the characters a folder name should not hold
+    replaced and a short hash added then (or when the name is long); ``job<num>`` for a
+    job with none."""
+    shared = set.intersection(*map(set, _plan(sweep) or [[]])) if sweep is not None else set()
+    named = sorted(o.lstrip("+") for o in map(str, overrides) if o not in shared
+                   and o.partition("=")[0].lstrip("+~") not in UNNAMED)  # fmt: skip
+    raw = ",".join(named)
+    if not raw:
+        return f"job{num}"
+    name = _UNSAFE.sub("_", raw)
+    if name != raw or len(name) > 120:
+        name = f"{name[:110]}~{hashlib.sha1(raw.encode()).hexdigest()[:8]}"
+    return name
+
+
+def _plan(sweep: Path | None) -> list[list[str]] | None:
+    try:
+        plan = json.loads((Path(sweep) / PLAN).read_text())
+    except (OSError, ValueError, TypeError):
+        return None
+    return plan if len(plan) > 1 else None  # one job: nothing varies, name it by all
 
 
 def train_in_child(cfg: DictConfig, run_dir: Path) -> dict:
@@ -106,10 +141,10 @@ def summarize(sweep: Path) -> list[dict]:
         plan = json.loads((sweep / PLAN).read_text())
     except (OSError, ValueError):
         plan = None
-    if plan is None:
-        nums = sorted(int(p.name) for p in sweep.iterdir() if p.is_dir() and p.name.isdigit())
-        plan = [_overrides(sweep / str(n)) for n in nums]
-    return [job_row(num, o, sweep / str(num)) for num, o in enumerate(plan)]
+    if plan is None:  # a sweeper that plans as it goes (optuna): the folders made so far
+        made = sorted((_job_num(p), p) for p in sweep.iterdir() if _job_num(p) is not None)
+        return [job_row(num, _overrides(p), p) for num, p in made]
+    return [job_row(num, o, sweep / job_folder(num, o, sweep)) for num, o in enumerate(plan)]
 
 
 def _overrides(run_dir: Path) -> list[str]:
@@ -117,6 +152,14 @@ def _overrides(run_dir: Path) -> list[str]:
         return [str(o) for o in OmegaConf.load(run_dir / ".hydra" / "overrides.yaml")]
     except Exception:  # noqa: BLE001 - a job that failed before Hydra wrote it
         return []
+
+
+def _job_num(folder: Path) -> int | None:
+    """The job number Hydra gave the job of this folder (None: not a job's folder)."""
+    try:
+        return int(OmegaConf.load(folder / ".hydra" / "hydra.yaml").hydra.job.num)
+    except Exception:  # noqa: BLE001 - not a job folder, or one Hydra never wrote
+        return None
 
 
 def write_summary(sweep: Path) -> list[dict]:
