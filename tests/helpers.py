@@ -239,4 +239,4 @@ def config_choices(group: str) -> list[str]:
 
 
 ALGOS, ENVS, LOGGERS = config_choices("algo"), config_choices("env"), config_choices("logger")
-OPTIONAL_ENVS = {"drake_reach": "pydrake"}  # env -> the package it needs
+OPTIONAL_ENVS = {"drake_reach": "pydrake", "drake_reach_as_report": "pydrake"}  # env -> package

@@ -297,3 +297,11 @@ class DrakeReachEnv(gym.Env):
 
 if ENV_ID not in gym.registry:
     gym.register(ENV_ID, entry_point="sacrl.envs.drake_reach:DrakeReachEnv", max_episode_steps=75)
+# Report 002's own task (fixed goal, joint-angle observation): drake_reach_as_report.py.
+AS_REPORT_ID = "sacrl/DrakeReachAsReport-v0"
+if AS_REPORT_ID not in gym.registry:
+    gym.register(
+        AS_REPORT_ID,
+        entry_point="sacrl.envs.drake_reach_as_report:DrakeReachAsReportEnv",
+        max_episode_steps=75,  # environment.py L113 _max_episode_steps = 75
+    )

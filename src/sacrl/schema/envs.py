@@ -116,12 +116,40 @@ class DrakeReachKwargs(Kwargs):
         return self
 
 
+class DrakeReachAsReportKwargs(Kwargs):
+    """Report 002's own task (sacrl.envs.drake_reach_as_report): a fixed goal, a start box."""
+
+    episode_limit: ClassVar[int] = 75
+    max_val: Positive = NOT_GIVEN
+    success_tolerance: Positive = NOT_GIVEN
+    goal: Point = NOT_GIVEN
+    start_low: Point = NOT_GIVEN
+    start_high: Point = NOT_GIVEN
+    failure_reward: float = NOT_GIVEN
+    respect_velocity_limits: bool = NOT_GIVEN
+    render_mode: str | None = NOT_GIVEN
+    width: PositiveInt = NOT_GIVEN
+    height: PositiveInt = NOT_GIVEN
+
+    @model_validator(mode="after")
+    def _box(self) -> DrakeReachAsReportKwargs:
+        low, high = self.start_low, self.start_high
+        if (
+            low is not None
+            and high is not None
+            and any(a > b for a, b in zip(low, high, strict=True))
+        ):
+            raise bad("start_high", high, f"no entry may be below start_low={low}")
+        return self
+
+
 KWARGS: dict[str, type[Kwargs]] = {
     "sacrl/AntLegs-v0": AntLegsKwargs,
     "sacrl/AntStairs-v0": StairsKwargs,
     "sacrl/AntStairsReport-v0": StairsReportKwargs,
     "sacrl/Reacher-v0": ReacherKwargs,
     "sacrl/DrakeReach-v0": DrakeReachKwargs,
+    "sacrl/DrakeReachAsReport-v0": DrakeReachAsReportKwargs,
 }
 
 
