@@ -33,6 +33,10 @@ offpolicy:
   batch_size: 256          # replay minibatch
   buffer_size: 1000000     # replay capacity (transitions)
 
+objective:                 # what the job returns to a sweeper (hydra/sweeper=optuna): the
+  metric: eval/return_mean #   mean of this metrics.csv column's last N values (a seed group:
+  last: 3                  #   over its seeds too); nothing for a run that did not finish
+
 progress: auto             # progress bar: auto (only on a terminal) | true | false
 resume: null               # a run folder to continue: python -m sacrl resume=outputs/...
 branch: null               # a run folder (or <folder>@<frames>) whose whole state a NEW run

@@ -16,7 +16,6 @@ import pytest
 import torch
 
 from sacrl import checkpoint as ckpt
-from sacrl.grid import job_folder
 from sacrl.signals import GracefulStop
 from tests.conftest import TINY
 from tests.helpers import algo_state, rows, sacrl, sacrl_until_checkpoint
@@ -116,18 +115,21 @@ def test_a_killed_grid_relaunched_with_resume_auto_finishes_every_job(tmp_path):
     assert [j["status"] for j in jobs] == ["done", "done"]
 
 
-def test_the_task_returns_the_last_evaluation_for_a_sweeper(tmp_path):
-    """hydra/sweeper=optuna maximises what the task returns: a callback records it."""
+def test_the_task_returns_its_objective_for_a_sweeper(tmp_path):
+    """hydra/sweeper=optuna optimises what the task returns (a callback records it): the
+    mean of the last objective.last values of objective.metric."""
     repo = str(Path(__file__).resolve().parents[1])
     path = os.pathsep.join(p for p in (repo, os.environ.get("PYTHONPATH")) if p)
     run_dir, record = (
         tmp_path / "r",
         "+hydra.callbacks.returned._target_=tests.helpers.ReturnRecorder",
     )
-    out = sacrl(*TINY, record, f"hydra.run.dir={run_dir}", cwd=tmp_path, env={"PYTHONPATH": path})
+    args = [*TINY, "eval.every=100", record, f"hydra.run.dir={run_dir}"]
+    out = sacrl(*args, cwd=tmp_path, env={"PYTHONPATH": path})
     assert out.returncode == 0, out.stderr[-2000:]
-    final = [r["eval/return_mean"] for r in rows(run_dir) if r["eval/return_mean"]][-1]
-    assert json.loads((run_dir / "returned.json").read_text()) == float(final)
+    evals = [float(r["eval/return_mean"]) for r in rows(run_dir) if r["eval/return_mean"]]
+    returned = json.loads((run_dir / "returned.json").read_text())
+    assert len(evals) >= 3 and returned == sum(evals[-3:]) / 3
 
 
 @pytest.mark.slow  # about a minute: a job stopped once, requeued, then finished
@@ -144,11 +146,7 @@ def test_a_submitit_job_signalled_and_requeued_ends_as_an_uninterrupted_one(tmp_
          f"hydra.sweep.dir={sweep}"],
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    deadline, seen = time.time() + 300, 0
-    while not (sweep / "grid_plan.json").exists() and time.time() < deadline:
-        time.sleep(0.05)
-    plan = json.loads((sweep / "grid_plan.json").read_text())
-    job = sweep / job_folder(0, plan[0], sweep)  # a lone job's folder: all its overrides
+    job, deadline, seen = sweep / "job0", time.time() + 300, 0  # the sweep chose nothing
     while seen < 500 and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
         if (job / "ckpt" / ckpt.LAST).exists():

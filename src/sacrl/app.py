@@ -14,7 +14,7 @@ from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from sacrl import grid
+from sacrl import grid, objective
 from sacrl import status as run_status
 from sacrl.errors import ConfigError, MissingDependency
 from sacrl.resuming import (
@@ -255,10 +255,11 @@ def next_commands(run_dir: Path, cfg: DictConfig) -> str:
 
 @hydra.main(config_path=config_dir(), config_name="config", version_base="1.3")
 def _hydra_main(cfg: DictConfig) -> float | None:
-    """The task: its return value, the last evaluation's mean return, is what a sweeper
-    that optimises (``hydra/sweeper=optuna``) maximises."""
+    """The task: its return value (``sacrl.objective``: by default the mean of the last 3
+    evaluations' mean returns; None for a run that did not finish) is what a sweeper that
+    optimises (``hydra/sweeper=optuna``) optimises."""
     try:
-        return _checked_job(cfg).get("last_eval")
+        return objective.value(_checked_job(cfg), cfg)
     except BaseException:
         if stop_requested_at_startup():  # e.g. an import that a Ctrl-C cut short
             raise KeyboardInterrupt from None

@@ -10,7 +10,6 @@ folder lock nobody holds was killed.
 
 from __future__ import annotations
 
-import csv
 import fcntl
 import hashlib
 import json
@@ -26,6 +25,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from sacrl import status as run_status
+from sacrl.objective import seeds_mean
 
 PLAN, SUMMARY, TABLE = "grid_plan.json", "grid.json", "grid.md"
 _exit = {"code": 0}  # set at the end of a grid, read by ``app.main``
@@ -50,14 +50,14 @@ _UNSAFE = re.compile(r"[^A-Za-z0-9._,=+\-\[\]@:]")
 
 
 def job_folder(num: int, overrides: list[str], sweep: Path | None = None) -> str:
-    """A grid job's folder name: its overrides that vary between the grid's planned jobs
-    (``grid_plan.json`` in ``sweep``; all of them for a sweeper that plans as it goes),
-    without ``+`` prefixes (a resume's ``++``: ``app.resume_args``), sorted
-    (``algo=td3,seed=1``), with the characters a folder name should not hold
-    replaced and a short hash added then (or when the name is long); ``job<num>`` for a
-    job with none."""
-    shared = set.intersection(*map(set, _plan(sweep) or [[]])) if sweep is not None else set()
-    named = sorted(o.lstrip("+") for o in map(str, overrides) if o not in shared
+    """A grid job's folder name: the overrides the grid's command line did not give as they
+    are, i.e. what the sweep chose for this job (``algo=td3,seed=1`` for ``-m algo=sac,td3
+    seed=0,1``; an Optuna trial's values), read from ``grid_plan.json`` in ``sweep``;
+    without ``+`` prefixes (a resume's ``++``: ``app.resume_args``), sorted, the characters
+    a folder name should not hold replaced and a short hash added then (or when the name is
+    long); ``job<num>`` for a job the sweep chose nothing for."""
+    command = set(_plan(sweep).get("command", [])) if sweep is not None else set()
+    named = sorted(o.lstrip("+") for o in map(str, overrides) if o not in command
                    and o.partition("=")[0].lstrip("+~") not in UNNAMED)  # fmt: skip
     raw = ",".join(named)
     if not raw:
@@ -68,12 +68,13 @@ def job_folder(num: int, overrides: list[str], sweep: Path | None = None) -> str
     return name
 
 
-def _plan(sweep: Path | None) -> list[list[str]] | None:
+def _plan(sweep: Path) -> dict:
+    """``grid_plan.json``: the grid's command-line overrides and (basic sweeper) its jobs."""
     try:
         plan = json.loads((Path(sweep) / PLAN).read_text())
-    except (OSError, ValueError, TypeError):
-        return None
-    return plan if len(plan) > 1 else None  # one job: nothing varies, name it by all
+    except (OSError, ValueError):
+        return {}
+    return plan if isinstance(plan, dict) else {"jobs": plan}  # a list: before 0.3.1
 
 
 def train_in_child(cfg: DictConfig, run_dir: Path) -> dict:
@@ -111,12 +112,8 @@ def _free(run_dir: Path) -> bool:
 
 
 def final_eval(run_dir: Path) -> float | None:
-    try:
-        with open(run_dir / "metrics.csv", newline="") as f:
-            evals = [r["eval/return_mean"] for r in csv.DictReader(f) if r.get("eval/return_mean")]
-    except (OSError, KeyError, csv.Error):
-        return None
-    return float(evals[-1]) if evals else None
+    """The last evaluation's mean return (a seed group's: the mean over its seeds)."""
+    return seeds_mean(run_dir, "eval/return_mean", 1)
 
 
 def job_row(num: int, overrides: list[str], run_dir: Path) -> dict:
@@ -137,10 +134,7 @@ def job_row(num: int, overrides: list[str], run_dir: Path) -> dict:
 
 def summarize(sweep: Path) -> list[dict]:
     """Every planned job (or, without a plan, every job folder), as the folders say now."""
-    try:
-        plan = json.loads((sweep / PLAN).read_text())
-    except (OSError, ValueError):
-        plan = None
+    plan = _plan(sweep).get("jobs")
     if plan is None:  # a sweeper that plans as it goes (optuna): the folders made so far
         made = sorted((_job_num(p), p) for p in sweep.iterdir() if _job_num(p) is not None)
         return [job_row(num, _overrides(p), p) for num, p in made]
@@ -224,9 +218,8 @@ class GridRecord(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
         sweep = Path(str(config.hydra.sweep.dir))
         sweep.mkdir(parents=True, exist_ok=True)
-        jobs = planned_jobs(config)
-        if jobs is not None:
-            _replace(sweep / PLAN, json.dumps(jobs))
+        command = [str(o) for o in config.hydra.overrides.task]
+        _replace(sweep / PLAN, json.dumps({"command": command, "jobs": planned_jobs(config)}))
         write_summary(sweep)
         for sig in (signal.SIGTERM, signal.SIGHUP):
             signal.signal(sig, _StopBetweenJobs())

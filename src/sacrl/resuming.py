@@ -30,7 +30,7 @@ TRUSTED = ("sacrl", "torchrl", "torch.nn")
 # configs. A name allows that key and its subtree.
 RESUMABLE = ("total_frames", "offpolicy.log_every", "eval.every", "ckpt_every", "ckpt_keep_every",
              "logger", "progress", "runtime.threads", "runtime.eval_helper",
-             "algo.workers")  # fmt: skip
+             "algo.workers", "objective")  # fmt: skip
 NOT_SETTINGS = ("resume", "init_from", "branch")  # the command's own keys, not the run's
 # What a branch (``branch=<run>``: a new run from another run's whole state) may change
 # beside what a resume may: the env's leg schedule (report 001's "change the world and go

@@ -68,6 +68,13 @@ class Eval(Strict):
     video_size: Size
 
 
+class Objective(Strict):
+    """What the job returns to a sweeper (``objective.*``, ``sacrl.objective``)."""
+
+    metric: str  # a metrics.csv column
+    last: PositiveInt  # the mean of its last N values
+
+
 class Runtime(Strict):
     """Where the run is placed (``runtime.*``, the ``runtime`` config group)."""
 
@@ -98,6 +105,7 @@ class Run(Strict):
     branch: str | None = None
     init_from: str | None
     eval: Eval
+    objective: Objective = Objective(metric="eval/return_mean", last=3)  # older folders lack it
     offpolicy: OffPolicy  # algo=es does not read it
     runtime: Runtime
 
