@@ -1,10 +1,12 @@
 """``python -m sacrl.report <folder> [<folder> ...]``: one report over run folders.
 
 Finds every run folder below the given folders, groups finished runs by their config
-except the seed, and writes ``report.md``, ``report.html`` and PNG plots (mean over seeds,
-95% bootstrap band): evaluation return and the training episodes' return against env
-frames (``--x episodes``: training episodes), evaluation return against wall time; a
-final-performance table (mean, std, IQM with 5+ seeds, 95% CI, seeds, frames), the env's
+except the seed, and writes ``report.md``, ``report.html`` and PNG plots (mean over seeds
+with a band: the 95% bootstrap interval with 5+ seeds, else their range): evaluation return
+and the training episodes' return against env frames (``--x episodes``: training
+episodes), evaluation return against wall time; a final-performance table (mean, std, IQM
+with 5+ seeds, interval, seeds, frames); IQM and mean with stratified-bootstrap intervals,
+probabilities of improvement and a performance profile (``reporting.aggregate``); the env's
 own evaluation keys (success, highest stair step...), the groups side by side at equal
 frames and at equal wall time, env switches (the drop, the frames to recover 90% of the
 pre-switch return, and the return at equal frames since the switch beside runs that
@@ -18,7 +20,7 @@ import json
 import sys
 from pathlib import Path
 
-from sacrl.reporting import plots
+from sacrl.reporting import aggregate_section, plots
 from sacrl.reporting.document import Document
 from sacrl.reporting.runs import (
     RETURN,
@@ -30,6 +32,7 @@ from sacrl.reporting.runs import (
     find_runs,
     group_runs,
 )
+from sacrl.reporting.stats import INTERVAL_RULE
 from sacrl.reporting.switch import SINCE, mark_since_switch
 from sacrl.reporting.tables import (
     BEST_RULE,
@@ -115,9 +118,10 @@ def group_sections(
     doc.heading("Final evaluation return")
     doc.text(
         "The last evaluation of each run (deterministic policy); mean and std over "
-        "seeds (std with ddof=1), IQM with 5 or more seeds, 95% bootstrap interval."
+        "seeds (std with ddof=1), IQM with 5 or more seeds. " + INTERVAL_RULE
     )
     doc.table(head, rows)
+    aggregates = aggregate_section.section(doc, groups, out)
     s_head, s_rows, marks = switch_table(groups)
     curve_plots(doc, groups, out, x, marks)
     extra = extra_table(groups)
@@ -131,7 +135,7 @@ def group_sections(
             if plots.plot(groups, key, x, out / name, marks):
                 doc.image(name, f"{key} against {plots.X_LABELS[x]}")
     if not s_rows:
-        return {"groups": records, "equal": equal_section(doc, groups, x, equal)}
+        return {"groups": records, "equal": equal_section(doc, groups, x, equal), **aggregates}
     doc.heading("Env switches")
     doc.text("Dashed lines on the return plots mark the switch (median over seeds).")
     doc.table(s_head, s_rows)
@@ -140,6 +144,7 @@ def group_sections(
         "groups": records,
         "switches": switches,
         **since_section(doc, groups, out),
+        **aggregates,
     }
 
 
@@ -164,7 +169,7 @@ def equal_section(
         plots.X_LABELS[axis].split(" (")[0] for _, axis, _ in found)))  # fmt: skip
     doc.text(
         "At each point, every seed's latest value at or before it (what the run had by "
-        "then), then the mean over the group's seeds [95% bootstrap interval] (seeds); the "
+        "then), then the mean over the group's seeds [interval as in the final table] (seeds); the "
         "points are spread over the range every seed of every group has. Wall time is each "
         "run's own (its machine's load included: see the run's record of what else ran)."
     )
@@ -188,13 +193,13 @@ def since_section(doc: Document, groups: list[Group], out: Path) -> dict:
     doc.text(
         "At equal frames in the final configuration (frames since the switch; a run that "
         "never switched, such as one with the leg disabled from the start: since its "
-        "start): evaluation return, mean over seeds [95% bootstrap interval] (seeds)."
+        "start): evaluation return, mean over seeds [interval as in the final table] (seeds)."
     )
     doc.table(*table[:2])
     windows = since_window_table(groups)
     doc.text(
         "Over windows of frames since the switch: each seed's mean evaluation return over "
-        "its evaluations in the window, then the mean over seeds [95% bootstrap interval] "
+        "its evaluations in the window, then the mean over seeds [interval] "
         "(seeds)."
     )
     doc.table(*windows[:2])

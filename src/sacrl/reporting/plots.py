@@ -1,4 +1,5 @@
-"""PNG plots of a report: one line per group (mean over seeds) with its 95% band."""
+"""PNG plots of a report: one line per group (mean over seeds) with its band, and the
+performance profile."""
 
 from __future__ import annotations
 
@@ -25,7 +26,8 @@ X_LABELS = {
     "frames_since_switch": "env frames since the switch (without one: since the start)",
 }
 CAPTION = (
-    "Curves: the mean over a group's seeds with its 95% bootstrap band, drawn only where "
+    "Curves: the mean over a group's seeds with its band (the 95% bootstrap interval with "
+    "5 or more seeds, the seeds' range with fewer), drawn only where "
     "every seed of the group has data (the x-axis clipped to the shortest seed's range), "
     "so no point is a mean over the longest-running seeds alone."
 )
@@ -110,3 +112,23 @@ def log_x(grids: list[np.ndarray]) -> bool:
 def legend_label(group: Group) -> str:
     """The group's label with its seed count, wrapped: overrides make labels long."""
     return textwrap.fill(f"{group.label} (n={len(group.runs)})", LABEL_WIDTH)
+
+
+def profile_plot(taus: np.ndarray, lines: dict, xlabel: str, path: Path) -> None:
+    """A performance profile: per method the share of runs above each tau, with its
+    stratified-bootstrap band where the method has 5 or more runs in every env."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for name, (y, band) in lines.items():
+        (line,) = ax.plot(
+            taus, y, drawstyle="steps-post", label=textwrap.shorten(name, LABEL_WIDTH)
+        )
+        if band is not None:
+            ax.fill_between(taus, band[0], band[1], step="post", color=line.get_color(), alpha=0.2)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("share of runs with score > tau")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,5 +1,9 @@
 """Statistics over seeds: mean, bootstrap confidence interval, interquartile mean, and
-curves of several seeds put on one x-axis."""
+curves of several seeds put on one x-axis.
+
+With fewer than ``IQM_MIN_SEEDS`` seeds a bootstrap interval is unreliable (3 seeds have 10
+distinct resamples, and the interval shrinks toward the seeds' range): the summaries give
+the seeds' range instead, marked ``interval: range``, and the report says which it shows."""
 
 from __future__ import annotations
 
@@ -34,9 +38,13 @@ def iqm(values) -> float | None:
 
 
 def summary(values) -> dict:
+    """Mean, std, IQM and an interval: the 95% bootstrap interval with 5 or more seeds,
+    the seeds' range (min, max) with fewer (``interval`` says which)."""
     v = np.asarray(values, dtype=float)
-    lo, hi = bootstrap_ci(v)
+    few = v.size < IQM_MIN_SEEDS
+    lo, hi = (float(v.min()), float(v.max())) if few else bootstrap_ci(v)
     return {
+        "interval": "range" if few else "95% CI",
         "mean": float(v.mean()),
         "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
         "iqm": iqm(v),
@@ -64,11 +72,28 @@ def on_common_axis(curves: list[tuple[np.ndarray, np.ndarray]], grid: np.ndarray
 
 
 def band(values: np.ndarray):
-    """Mean and 95% bootstrap interval at each point over the seeds with data there."""
+    """Mean and interval at each point over the seeds with data there: the 95% bootstrap
+    interval with 5 or more seeds, their range with fewer."""
     mean, lo, hi = (np.full(values.shape[1], np.nan) for _ in range(3))
     for j in range(values.shape[1]):
         col = values[:, j][~np.isnan(values[:, j])]
         if col.size:
             mean[j] = col.mean()
-            lo[j], hi[j] = bootstrap_ci(col, samples=1000)
+            few = col.size < IQM_MIN_SEEDS
+            lo[j], hi[j] = (col.min(), col.max()) if few else bootstrap_ci(col, samples=1000)
     return mean, lo, hi
+
+
+def cell(s: dict, digits: int = 1) -> str:
+    """``mean [low, high] (n=k)``; with fewer than 5 seeds ``mean, range [min, max] (n=k)``."""
+    span = f"[{s['ci_low']:.{digits}f}, {s['ci_high']:.{digits}f}]"
+    if s["interval"] == "range":
+        return f"{s['mean']:.{digits}f}, range {span} (n={s['n']})"
+    return f"{s['mean']:.{digits}f} {span} (n={s['n']})"
+
+
+INTERVAL_RULE = (
+    "Intervals: the 95% bootstrap interval over seeds with 5 or more seeds; with fewer, a "
+    "bootstrap interval is unreliable (3 seeds have 10 distinct resamples), so the cell "
+    "gives the seeds' range instead, marked 'range'."
+)

@@ -43,7 +43,7 @@ def final_value(run: Run, key: str = RETURN) -> float | None:
 
 
 def final_table(groups: list[Group]) -> tuple[list[str], list[list[str]], list[dict]]:
-    head = ["group", "mean", "std", "IQM", "95% CI", "seeds", "frames"]
+    head = ["group", "mean", "std", "IQM", "interval", "seeds", "frames"]
     rows, records = [], []
     for g in groups:
         s = stats.summary([final_value(r) for r in g.runs])
@@ -54,7 +54,8 @@ def final_table(groups: list[Group]) -> tuple[list[str], list[list[str]], list[d
                 _fmt(s["mean"]),
                 _fmt(s["std"]),
                 _fmt(s["iqm"]),
-                f"[{s['ci_low']:.2f}, {s['ci_high']:.2f}]",
+                ("range " if s["interval"] == "range" else "95% CI ")
+                + f"[{s['ci_low']:.2f}, {s['ci_high']:.2f}]",
                 str(s["n"]),
                 "/".join(str(f) for f in frames),
             ]
@@ -160,7 +161,7 @@ def since_switch_table(groups: list[Group]):
         cells = []
         for p in points:
             s = stats.summary([float(np.interp(p, x, y)) for x, y in cs])
-            cells.append(f"{s['mean']:.1f} [{s['ci_low']:.1f}, {s['ci_high']:.1f}] (n={s['n']})")
+            cells.append(stats.cell(s))
             records.append({"group": label, "frames_since_switch": p, **s})
         rows.append([label, *cells])
     return head, rows, records
@@ -190,7 +191,7 @@ def since_window_table(groups: list[Group]):
                 continue
             means = [float(v.mean()) for v in per_seed]
             s = stats.summary(means)
-            cells.append(f"{s['mean']:.1f} [{s['ci_low']:.1f}, {s['ci_high']:.1f}] (n={s['n']})")
+            cells.append(stats.cell(s))
             records.append({"group": label, "window": [float(a), float(b)],
                             "seed_means": means, **s})  # fmt: skip
         rows.append([label, *cells])
@@ -226,7 +227,7 @@ def equal_x_table(groups: list[Group], key: str, x: str):
         cells = []
         for p in points:
             s = stats.summary([float(y[np.searchsorted(xs, p, side="right") - 1]) for xs, y in cs])
-            cells.append(f"{s['mean']:.1f} [{s['ci_low']:.1f}, {s['ci_high']:.1f}] (n={s['n']})")
+            cells.append(stats.cell(s))
             records.append({"group": label, "key": key, "x": x, "at": p, **s})
         rows.append([label, *cells])
     return head, rows, records
