@@ -65,3 +65,25 @@ def test_with_fewer_than_five_seeds_the_summary_gives_the_range_not_an_interval(
     five = stats.summary([1.0, 5.0, 3.0, 2.0, 4.0])
     assert five["interval"] == "95% CI" and 1.0 < five["ci_low"] < 3.0 < five["ci_high"] < 5.0
     assert agg.few_seeds([np.ones(3)]) and not agg.few_seeds([np.ones(5), np.ones(6)])
+
+
+def test_the_report_gives_intervals_with_five_seeds_and_says_why_not_with_three(tmp_path):
+    from sacrl.report import make_report
+    from tests.test_report import write_run
+
+    for s, ret in enumerate([10.0, 30.0, 20.0, 50.0, 40.0]):  # sac: five seeds
+        write_run(tmp_path / "runs" / f"sac{s}", s, [(100, ret / 2), (200, ret)])
+    for s, ret in enumerate([5.0, 25.0, 15.0]):  # td3: three
+        write_run(tmp_path / "runs" / f"td3{s}", s, [(100, ret), (200, ret)], algo="td3")
+    record = make_report([tmp_path / "runs"], tmp_path / "out")
+    by = {r["method"]: r for r in record["aggregate"]}
+    assert by["sac"]["iqm"] == pytest.approx(30.0)  # 20 30 40 of 10..50
+    low, high = by["sac"]["iqm_ci"]
+    assert 10.0 <= low < 30.0 < high <= 50.0
+    assert by["td3"]["few_seeds"] and by["td3"]["iqm_ci"] is None
+    p = {(r["x"], r["y"]): r["p"] for r in record["improvement"]}
+    # sac's 10 30 20 50 40 against td3's 5 25 15: 1 + 3 + 2 + 3 + 3 of 15 pairs
+    assert p["sac", "td3"] == pytest.approx(12 / 15) and p["td3", "sac"] == pytest.approx(3 / 15)
+    text = (tmp_path / "out" / "report.md").read_text()
+    assert "not given (< 5 runs in an env)" in text and "range [5.00, 25.00]" in text
+    assert (tmp_path / "out" / "performance_profile.png").exists()
