@@ -424,3 +424,20 @@ def test_groups_that_end_20x_apart_share_a_log_scale_frames_axis():
     assert not plots.log_x([sac, np.linspace(2500, 600_000, 240)])  # 2x: linear
     assert not plots.log_x([np.linspace(0, 300_000, 5), es])  # a point at 0: linear
     assert not plots.log_x([es])
+
+
+def test_latest_counts_the_last_started_run_of_a_seed_run_twice(tmp_path):
+    import os
+
+    first = write_run(tmp_path / "runs" / "a", 0, [(100, 1.0), (200, 2.0)])
+    again = write_run(tmp_path / "runs" / "b", 0, [(100, 5.0), (200, 6.0)])
+    write_run(tmp_path / "runs" / "c", 1, [(100, 3.0), (200, 4.0)])
+    os.utime(first / "config.yaml", (1000, 1000))  # a started before b
+    os.utime(again / "config.yaml", (2000, 2000))
+    assert main([str(tmp_path / "runs"), "--out", str(tmp_path / "o1")]) == 2  # seed 0 twice
+    record = make_report([tmp_path / "runs"], tmp_path / "o2", latest=True)
+    (group,) = record["groups"]
+    assert group["n"] == 2 and group["mean"] == pytest.approx(5.0)  # b's 6 and c's 4
+    (gone,) = record["left_out"]
+    assert gone["run"].endswith("a") and gone["category"] == "superseded"
+    assert main([str(tmp_path / "runs"), "--latest", "--out", str(tmp_path / "o3")]) == 0

@@ -31,6 +31,7 @@ from sacrl.reporting.runs import (
     check_seeds,
     find_runs,
     group_runs,
+    supersede,
 )
 from sacrl.reporting.stats import INTERVAL_RULE
 from sacrl.reporting.switch import SINCE, mark_since_switch
@@ -57,12 +58,15 @@ def make_report(
     x: str = "frames",
     unfinished: bool = False,
     equal: tuple[str, ...] = (),
+    latest: bool = False,
 ) -> dict:
     """Write the report of ``folders`` into ``out``, curves against ``x`` (``frames`` or
     ``episodes``) and wall time; returns what it computed. ``unfinished``: runs that have
     not reached their budget (still running, or stopped) count as they stand. ``equal``:
     metrics columns compared across groups at equal ``x`` and wall time besides the
-    evaluation and training returns (such as ``train/torso_spread``)."""
+    evaluation and training returns (such as ``train/torso_spread``). ``latest``: a seed
+    that ran more than once in a group counts its latest run, the others are left out as
+    superseded (without it, a seed twice is an error)."""
     if x not in X_AXES:
         raise ValueError(f"x must be one of {', '.join(X_AXES)}, not {x!r}")
     runs = find_runs(folders)
@@ -75,6 +79,10 @@ def make_report(
         if not any(row.get(key) is not None for r in done for row in r.rows):
             raise KeyError(f"--equal {key}: no run counted here logs a column {key!r}")
     groups, shared = group_runs(done)
+    if latest:
+        superseded = supersede(groups)
+        done = [r for r in done if r not in superseded]
+        left_out += superseded
     check_seeds(groups)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -260,10 +268,17 @@ def main(argv: list[str] | None = None) -> int:
         help="metrics columns to compare across groups at equal frames and wall time, "
         "besides the returns (for example train/torso_spread); after the folders",
     )
+    p.add_argument(
+        "--latest",
+        action="store_true",
+        help="a seed that ran more than once (the same command run twice) counts its latest "
+        "run (the last started); the earlier ones are listed as superseded",
+    )
     args = p.parse_args(argv)
     out = Path(args.out or args.folders[0])
     try:
-        record = make_report(args.folders, out, args.x, args.unfinished, tuple(args.equal))
+        record = make_report(args.folders, out, args.x, args.unfinished, tuple(args.equal),
+                             args.latest)  # fmt: skip
     except (FileNotFoundError, DuplicateSeedError, KeyError) as err:
         message = err.args[0] if isinstance(err, KeyError) else err
         print(f"sacrl.report: error: {message}", file=sys.stderr)

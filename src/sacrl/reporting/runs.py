@@ -58,6 +58,16 @@ class Run:
     choices: dict
     status: dict | None
     rows: list[dict[str, float | None]] = field(default_factory=list)
+    superseded_by: Path | None = None  # --latest: a later run of this config and seed
+
+    @property
+    def started(self) -> float:
+        """When the run started: its config.yaml's modification time (written once, at the
+        start; a resume leaves it alone)."""
+        try:
+            return (self.path / "config.yaml").stat().st_mtime
+        except OSError:
+            return 0.0
 
     @property
     def algo(self) -> str:
@@ -107,6 +117,9 @@ class Run:
         status = self.status or {}
         state = status.get("status")
         at = f"frame {self.frames} of {self.total_frames}"
+        if self.superseded_by is not None:
+            return "superseded", (f"seed {self.seed} ran again later, in {self.superseded_by} "
+                                  "(--latest counts the latest run of each seed)")  # fmt: skip
         if state == "failed":
             return "failed", f"failed: {status.get('error', 'unknown error')}"
         if state == "interrupted":
@@ -252,9 +265,28 @@ def check_seeds(groups: list[Group]) -> None:
             if run.seed is not None and run.seed in first:
                 raise DuplicateSeedError(
                     f"group '{group.label}' has seed {run.seed} twice: "
-                    f"{first[run.seed].path} and {run.path}"
+                    f"{first[run.seed].path} and {run.path} (--latest counts the latest "
+                    "run of each seed)"
                 )
             first.setdefault(run.seed, run)
+
+
+def supersede(groups: list[Group]) -> list[Run]:
+    """``--latest``: in each group, a seed that ran more than once counts its latest run
+    (the last started); the earlier ones are marked superseded, dropped from the group and
+    returned."""
+    dropped = []
+    for group in groups:
+        latest: dict = {}
+        for run in sorted(group.runs, key=lambda r: r.started):
+            if run.seed is not None and run.seed in latest:
+                dropped.append(latest[run.seed])
+            latest[run.seed] = run
+        for run in dropped:
+            if run in group.runs:
+                run.superseded_by = latest[run.seed].path
+                group.runs.remove(run)
+    return dropped
 
 
 def group_runs(runs: list[Run]) -> tuple[list[Group], list[str]]:
