@@ -66,3 +66,29 @@ def test_a_branch_at_a_kept_checkpoints_frame(tmp_path):
     assert [int(r["frames"]) for r in rows(tmp_path / "b")][0] == 100
     with pytest.raises(ConfigError, match=r"keeps no checkpoint at frame 999 \(it has: 150, 300\)"):
         train(branched_config(f"{trunk}@999", []), tmp_path / "c")
+
+
+def test_a_four_leg_control_branches_from_the_state_right_before_the_leg_switch(tmp_path):
+    """Report 001: the trunk disables a leg at a frame; ckpt_keep_every keeps the state right
+    before the switch (ckpt/switch_<frames>.pt), and a branch at @switch with the leg
+    schedule removed goes on with four legs from there."""
+    from sacrl import checkpoint as ckpt
+
+    trunk, control = tmp_path / "trunk", tmp_path / "four_legs"
+    legs = ["env=ant_3leg", "+env.disable_at.frames=200", "ckpt_keep_every=150"]
+    train(make_cfg(*legs), trunk)
+    (kept,) = (trunk / "ckpt").glob("switch_*.pt")
+    state = ckpt.load(kept)
+    assert state["counters"]["frames"] == 200
+    assert [sw["switched"] for sw in state["switches"]] == [False]  # still four legs
+    four = ["env.kwargs.disabled_legs=[]", "env.disable_at.frames=null", "total_frames=400"]
+    cfg = branched_config(f"{trunk}@switch", four)
+    train(cfg, control)
+    legs_col = [r.get("working_legs") for r in rows(control) if int(r["frames"]) > 200]
+    assert legs_col and all(float(v) == 4 for v in legs_col if v)
+    record = json.loads((control / "branch.json").read_text())
+    assert record["frames"] == 200 and record["checkpoint"].endswith(kept.name)
+    from sacrl.branch import branch_checkpoint
+
+    with pytest.raises(ConfigError, match="kept no checkpoint before an env switch"):
+        branch_checkpoint(control, "switch")

@@ -21,17 +21,28 @@ from omegaconf import DictConfig
 from sacrl import checkpoint as ckpt
 from sacrl.errors import ConfigError
 from sacrl.metrics import read_metrics
-from sacrl.resuming import config_changes, parse_branch, read_config
+from sacrl.resuming import SWITCH, config_changes, parse_branch, read_config
 
 RECORD = "branch.json"
 
 
-def branch_checkpoint(parent: Path, frames: int | None) -> Path:
-    """The parent's latest checkpoint, or the one it kept at ``frames``."""
+def branch_checkpoint(parent: Path, frames: int | str | None) -> Path:
+    """The parent's latest checkpoint, the one it kept at ``frames``, or (``switch``) the one
+    it kept right before its env switch (``ckpt_keep_every``)."""
     if frames is None:
         return ckpt.find_checkpoint(parent)
+    if frames == SWITCH:
+        found = sorted((parent / "ckpt").glob(f"{ckpt.SWITCH_PREFIX}*.pt"))
+        if not found:
+            raise ConfigError(
+                f"branch={parent}@switch is invalid: {parent} kept no checkpoint before an env "
+                "switch (it needs ckpt_keep_every > 0 when the switch happens)"
+            )
+        return found[0]
     kept = {}
     for file in sorted((parent / "ckpt").glob("*.pt")):
+        if file.name.startswith(ckpt.SWITCH_PREFIX):
+            continue  # @switch names those
         try:
             kept[int(ckpt.load(file)["counters"]["frames"])] = file
         except (ConfigError, KeyError, TypeError):

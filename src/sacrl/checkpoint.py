@@ -117,6 +117,9 @@ def save_atomic(state: dict, path: str | Path, keep_previous: bool = False) -> N
         raise
 
 
+SWITCH_PREFIX = "switch_"  # ckpt/switch_<frames>.pt: the state right before an env switch
+
+
 def keep_copy(path: Path, frames: int) -> Path:
     """``ckpt/at_<frames>.pt``: the checkpoint just written, kept (a hard link: no copy)."""
     kept = path.with_name(f"at_{frames:09d}.pt")

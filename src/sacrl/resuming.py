@@ -157,15 +157,17 @@ def forbidden_change(changes: dict[str, tuple[Any, Any]], allowed=RESUMABLE) -> 
     return None
 
 
-def parse_branch(spec: str) -> tuple[Path, int | None]:
-    """``<run folder>`` or ``<run folder>@<frames>``: the parent and the checkpoint's frame."""
-    folder, sep, frames = str(spec).rpartition("@") if "@" in str(spec) else (spec, "", "")
-    if sep and not frames.isdigit():
-        raise ConfigError(f"branch={spec} is invalid: after @ comes a frame count")
+def parse_branch(spec: str) -> tuple[Path, int | str | None]:
+    """``<run folder>``, ``<run folder>@<frames>`` or ``<run folder>@switch``: the parent and
+    which of its checkpoints (the latest, one kept at that frame, the one kept right before
+    its env switch)."""
+    folder, sep, at = str(spec).rpartition("@") if "@" in str(spec) else (spec, "", "")
+    if sep and not (at.isdigit() or at == SWITCH):
+        raise ConfigError(f"branch={spec} is invalid: after @ comes a frame count or 'switch'")
     parent = Path(folder)
     if not (parent / "config.yaml").exists():
         raise ConfigError(f"branch={spec} is invalid: {parent} holds no sacrl run (no config.yaml)")
-    return parent, int(frames) if sep else None
+    return parent, (int(at) if at.isdigit() else at) if sep else None
 
 
 def branched_config(spec: str, overrides: list[str]) -> DictConfig:
@@ -187,6 +189,7 @@ def branched_config(spec: str, overrides: list[str]) -> DictConfig:
     return cfg
 
 
+SWITCH = "switch"  # branch=<run>@switch: the checkpoint kept right before the env switch
 AUTO = "auto"  # resume=auto: continue this command's folder if it holds its run
 
 

@@ -125,6 +125,8 @@ class Lane:
         shown = None  # the last evaluation's return, for the progress bar
         if do_eval or log:
             shown = self.log_row(do_eval)  # with a switch due: the evaluation right before it
+        if due and self.sink.keep_every:  # a branch point: the state right before the switch
+            self.save(f"{ckpt.SWITCH_PREFIX}{after:09d}.pt")  # (branch=<run>@switch)
         for switch in due:
             switch.apply()
             shown = self.log_row(evaluate=True)  # right after it, at the same frame count
