@@ -441,3 +441,14 @@ def test_latest_counts_the_last_started_run_of_a_seed_run_twice(tmp_path):
     (gone,) = record["left_out"]
     assert gone["run"].endswith("a") and gone["category"] == "superseded"
     assert main([str(tmp_path / "runs"), "--latest", "--out", str(tmp_path / "o3")]) == 0
+
+
+def test_report_options_take_sacrls_key_value_style_and_folders_may_hold_equals(tmp_path):
+    write_run(tmp_path / "g" / "algo=sac,seed=0", 0, [(100, 1.0), (200, 2.0)])
+    write_run(tmp_path / "g" / "algo=sac,seed=1", 1, [(100, 3.0), (200, 4.0)])
+    assert main([str(tmp_path / "g" / "algo=sac,seed=0"), str(tmp_path / "g" / "algo=sac,seed=1"),
+                 f"out={tmp_path / 'o'}", "latest=true", "x=episodes"]) == 0  # fmt: skip
+    record = json.loads((tmp_path / "o" / "report.json").read_text())
+    assert [g["n"] for g in record["groups"]] == [2]
+    with pytest.raises(SystemExit, match="latest=maybe is invalid"):
+        main([str(tmp_path / "g"), "latest=maybe"])

@@ -242,8 +242,35 @@ def left_out_section(doc: Document, left_out: list[Run]) -> list[dict]:
     return [{"run": row[0], "category": row[4], "why": row[5]} for row in rows]
 
 
+OPTIONS = ("out", "x", "unfinished", "equal", "latest")  # key=value, as sacrl and sacrl.evaluate
+
+
+def as_flags(argv: list[str]) -> list[str]:
+    """sacrl's argument style (``out=report latest=true equal=[a,b]``) as this parser's flags;
+    a folder whose name holds ``=`` (a grid job's, ``algo=td3,seed=1``) stays a folder."""
+    flags = []
+    for arg in argv:
+        key, sep, value = arg.partition("=")
+        if not sep or key not in OPTIONS:
+            flags.append(arg)
+        elif key in ("unfinished", "latest"):
+            if value.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                raise SystemExit(f"sacrl.report: error: {arg} is invalid: true or false")
+            flags += [f"--{key}"] if value.lower() in ("true", "1", "yes") else []
+        elif key == "equal":
+            flags += ["--equal", *value.strip("[]").split(",")]
+        else:
+            flags += [f"--{key}", value]
+    return flags
+
+
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sacrl.report", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(
+        prog="python -m sacrl.report",
+        description=__doc__.split("\n")[0],
+        epilog="Options also as key=value, sacrl's style: out=report x=episodes latest=true "
+        "unfinished=true equal=[train/torso_spread]",
+    )
     p.add_argument("folders", nargs="+", help="run folders, or folders holding them (a grid)")
     p.add_argument(
         "--out", help="where report.md/html and the plots go (default: the first folder)"
@@ -274,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
         help="a seed that ran more than once (the same command run twice) counts its latest "
         "run (the last started); the earlier ones are listed as superseded",
     )
-    args = p.parse_args(argv)
+    args = p.parse_args(as_flags(sys.argv[1:] if argv is None else argv))
     out = Path(args.out or args.folders[0])
     try:
         record = make_report(args.folders, out, args.x, args.unfinished, tuple(args.equal),
