@@ -3,11 +3,13 @@
 Loads a run's last (or best) checkpoint, evaluates the deterministic policy the way the
 training loop does (same env, same evaluation seed unless ``seed=`` is given, so the
 numbers match the run's own evaluation at that checkpoint) and writes a JSON summary and,
-with ``video=true``, MP4 videos rendered offscreen.
+with ``video=true``, MP4 videos rendered offscreen (a bar of the frames and a summary line on
+stderr on a terminal, or with ``progress=true``).
 
     python -m sacrl.evaluate outputs/2026-12-13/15-00-00 episodes=20 video=true
     keys: episodes (10), ckpt (last|best), seed (the run's eval seed), video (false),
-          video_episodes (1), width (480), height (360), out (<run_dir>/eval/<ckpt>)
+          video_episodes (1), width (480), height (360), out (<run_dir>/eval/<ckpt>),
+          progress (auto: on a terminal; true|false)
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ DEFAULTS = {
     "width": 480,
     "height": 360,
     "out": None,
+    "progress": None,
 }
 
 
@@ -64,10 +67,14 @@ def parse_args(argv: list[str]) -> tuple[Path, dict]:
 
 
 def _value(key: str, text: str):
-    if key in ("video",):
-        if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
-            raise ConfigError(f"{key}={text} is invalid: true or false")
-        return text.lower() in ("true", "1", "yes")
+    if key in ("video", "progress"):
+        word = text.lower()
+        if key == "progress" and word == "auto":
+            return None  # on a terminal only
+        if word not in ("true", "false", "1", "0", "yes", "no"):
+            also = " (or auto)" if key == "progress" else ""
+            raise ConfigError(f"{key}={text} is invalid: true or false{also}")
+        return word in ("true", "1", "yes")
     if key in ("episodes", "video_episodes", "width", "height", "seed"):
         try:
             return int(text)
@@ -127,6 +134,7 @@ def run(run_dir: Path, options: dict) -> dict:
                 out / f"episode_{i}.mp4",
                 options["width"],
                 options["height"],
+                options["progress"],
             )
             videos.append({"path": str(path), "return": ret, "frames": n})
     summary = {

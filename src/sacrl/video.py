@@ -1,16 +1,24 @@
 """MP4 videos of the deterministic policy, rendered offscreen on the CPU.
 
 A video is an episode of the run's own TorchRL env built with ``render_size`` (the same
-gymnasium id and kwargs, so the same reward and the same disabled legs), its frames taken
-from the gymnasium env's ``render()`` after the reset and after every step. MuJoCo renders
-through EGL (``MUJOCO_GL=egl``, set here unless the user chose another backend); the Drake
-env renders without MuJoCo (see its module).
+gymnasium id and kwargs, so the same reward and the same disabled legs), a frame after the
+reset and after every step, each sent to the encoder (ffmpeg, its own process) as soon as it
+is drawn: no episode of frames held in memory, the encoding done beside the rendering.
+
+A MuJoCo env's frame is the picture of gymnasium's ``render()`` (its offscreen viewer, scene,
+camera and options), drawn and read without the depth buffer ``render()`` reads too and
+throws away (tests/test_video_progress.py checks the pixels against ``render()``). Other
+envs (Drake) give ``render()``'s. MuJoCo renders through EGL (``MUJOCO_GL=egl``, set here
+unless the user chose another backend); without a GPU that is Mesa's llvmpipe, where the
+shadow and reflection passes are most of a frame's time (bench/video_speed.py).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+import sys
+import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -24,42 +32,123 @@ WIDTH, HEIGHT = 480, 360
 MAX_STEPS = 100_000  # a safety net: episodes end through the env's own time limit
 
 
-def record_rollout(env, policy, seed: int, path: str | Path) -> tuple[Path, float, int]:
+def frame_reader(raw) -> Callable[[], np.ndarray]:
+    """A function returning the gymnasium env ``raw``'s current frame as ``render()`` would
+    (height x width x 3 uint8; a view, valid until the next call)."""
+    renderer = getattr(raw.unwrapped, "mujoco_renderer", None)
+    if renderer is None or raw.render_mode != "rgb_array":
+        return raw.render
+    import mujoco
+
+    viewer = offscreen_viewer(renderer)
+    if renderer.camera_id is not None:  # as OffScreenViewer.render sets it for every frame
+        viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        if renderer.camera_id == -1:
+            viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        viewer.cam.fixedcamid = renderer.camera_id
+    rect = viewer.viewport
+    rgb = np.empty(3 * rect.width * rect.height, dtype=np.uint8)
+    image = rgb.reshape(rect.height, rect.width, 3)[::-1]  # OpenGL's rows are bottom-up
+    model, data, everything = raw.unwrapped.model, raw.unwrapped.data, mujoco.mjtCatBit.mjCAT_ALL
+
+    def read() -> np.ndarray:
+        viewer.make_context_current()  # another env's viewer may have made its own current
+        mujoco.mjv_updateScene(
+            model, data, viewer.vopt, viewer.pert, viewer.cam, everything, viewer.scn
+        )
+        mujoco.mjr_render(rect, viewer.scn, viewer.con)
+        mujoco.mjr_readPixels(rgb, None, rect, viewer.con)
+        return image
+
+    return read
+
+
+def offscreen_viewer(renderer):
+    """gymnasium's ``MujocoRenderer``'s rgb_array viewer, made on first use as ``render()``
+    makes it: the one place that calls its private ``_get_viewer``."""
+    return renderer._get_viewer(render_mode="rgb_array")
+
+
+def record_rollout(
+    env, policy, seed: int, path: str | Path, progress: bool | None = False
+) -> tuple[Path, float, int]:
     """One deterministic episode of ``env`` (made with ``render_size``) from ``seed``, written
-    to ``path``: (path, return, frame count = steps + 1)."""
+    to ``path``: (path, return, frame count = steps + 1).
+
+    ``progress``: a bar of the frames on stderr and a summary line at the end (True), the
+    same on a terminal only (None), nothing (False, what training's videos use).
+    """
     from sacrl.envs import gym_env  # after MUJOCO_GL is set above
 
     raw = gym_env(env)
     if raw.render_mode != "rgb_array":
         raise ValueError("record_rollout needs an env made with make_env(..., render_size=...)")
+    fps = int(round(raw.metadata.get("render_fps") or 30))
+    limit = getattr(raw.spec, "max_episode_steps", None)
+    path = Path(path)
+    start = time.perf_counter()
     env.set_seed(int(seed))
     td = env.reset()
-    frames = [raw.render()]
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        out = env.rollout(
-            MAX_STEPS,
-            policy,
-            tensordict=td,
-            auto_reset=False,
-            break_when_any_done=True,
-            callback=lambda *_: frames.append(raw.render()),
-        )
-    frames.append(raw.render())  # the rollout calls back after every step but the last
-    total = float(out["next", "episode_reward"][-1].sum())
-    fps = int(round(raw.metadata.get("render_fps") or 30))
-    return write_mp4(frames, path, fps), total, len(frames)
+    frame = frame_reader(raw)
+    with Mp4(path, fps) as mp4, _bar(path, limit and limit + 1, progress) as bar:
+        shown = not bar.disable  # asked for, or on a terminal (closing sets it)
+
+        def add(*_) -> None:
+            mp4.write(frame())
+            bar.update()
+
+        add()
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            out = env.rollout(
+                MAX_STEPS,
+                policy,
+                tensordict=td,
+                auto_reset=False,
+                break_when_any_done=True,
+                callback=add,
+            )
+        add()  # the rollout calls back after every step but the last
+    seconds = time.perf_counter() - start
+    if shown:
+        print(summary(path, mp4.frames, seconds), file=sys.stderr)
+    return path, float(out["next", "episode_reward"][-1].sum()), mp4.frames
 
 
-def write_mp4(frames: list[np.ndarray], path: str | Path, fps: int) -> Path:
-    import imageio.v2 as imageio
+def summary(path: Path, frames: int, seconds: float) -> str:
+    return (
+        f"sacrl.video: {path}: {frames} frames in {seconds:.1f} s "
+        f"({frames / max(seconds, 1e-9):.1f} frames/s)"
+    )
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # macro_block_size=1: keep the exact frame size (no silent resize to a multiple of 16)
-    with imageio.get_writer(path, fps=fps, codec="libx264", macro_block_size=1) as writer:
-        for frame in frames:
-            writer.append_data(np.asarray(frame, dtype=np.uint8))
-    return path
+
+def _bar(path: Path, total: int | None, progress: bool | None):
+    from tqdm import tqdm
+
+    disable = None if progress is None else not progress  # None: on a terminal only
+    return tqdm(total=total, desc=path.name, unit="frame", disable=disable, dynamic_ncols=True)
+
+
+class Mp4:
+    """An H.264 MP4 written a frame at a time through imageio's ffmpeg pipe."""
+
+    def __init__(self, path: str | Path, fps: int):
+        import imageio.v2 as imageio
+
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        # macro_block_size=1: keep the exact frame size (no silent resize to a multiple of 16)
+        self.writer = imageio.get_writer(self.path, fps=fps, codec="libx264", macro_block_size=1)
+        self.frames = 0
+
+    def write(self, frame: np.ndarray) -> None:
+        self.writer.append_data(np.asarray(frame, dtype=np.uint8))
+        self.frames += 1
+
+    def __enter__(self) -> Mp4:
+        return self
+
+    def __exit__(self, *_) -> None:
+        self.writer.close()
 
 
 def record(
@@ -69,12 +158,13 @@ def record(
     path: str | Path,
     width: int = WIDTH,
     height: int = HEIGHT,
+    progress: bool | None = False,
 ) -> tuple[Path, float, int]:
     """Build a rendering env from ``env_cfg`` and record one episode: (path, return, frames)."""
     from sacrl.envs import make_env
 
     env = make_env(env_cfg, seed=seed, render_size=(width, height))
     try:
-        return record_rollout(env, policy, seed, path)
+        return record_rollout(env, policy, seed, path, progress)
     finally:
         env.close()
