@@ -1,5 +1,6 @@
-"""``python -m sacrl [overrides]``: the Hydra entry point. Ctrl-C at any moment, while the
-imports load too, ends with one line (exit 3, as an interrupted run)."""
+"""``python -m sacrl [overrides]``: the Hydra entry point (``--help``: sacrl's own page,
+``sacrl.cli_help``). Ctrl-C at any moment, while the imports load too, ends with one line
+(exit 3, as an interrupted run)."""
 
 from __future__ import annotations
 

@@ -14,7 +14,7 @@ from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from sacrl import grid, objective
+from sacrl import cli_help, grid, objective
 from sacrl import status as run_status
 from sacrl.errors import ConfigError, MissingDependency
 from sacrl.resuming import (
@@ -368,6 +368,8 @@ def unknown_top_key(args: list[str]) -> str | None:
 
 
 def main() -> int:
+    if "--help" in sys.argv[1:] or "-h" in sys.argv[1:]:  # sacrl's page; Hydra's: --hydra-help
+        return cli_help.show(sys.argv[1:], Path(config_dir()))
     line = moved_key(sys.argv[1:]) or unknown_top_key(sys.argv[1:])
     if line is not None:
         print(f"sacrl: error: {line}", file=sys.stderr)
