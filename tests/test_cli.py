@@ -10,7 +10,11 @@ import time
 import zipfile
 from pathlib import Path
 
+import pytest
+
 from sacrl import checkpoint as ckpt
+from sacrl.app import config_dir
+from sacrl.cli import unknown_key
 from tests.conftest import TINY
 from tests.helpers import sacrl
 
@@ -33,6 +37,42 @@ def test_a_misspelt_key_gets_one_line_with_the_key_it_meant(tmp_path):
         out = sacrl(typo, cwd=tmp_path)
         assert out.returncode == 2 and out.stderr.strip().endswith(f"did you mean {meant}")
         assert len(out.stderr.strip().splitlines()) == 1 and not (tmp_path / "outputs").exists()
+
+
+# A misspelt key inside a node; an algo's keys are those of the chosen algo.
+NESTED_TYPOS = [
+    (["eval.everyy=100"], "eval.every"),
+    (["offpolicy.batch_sise=64"], "offpolicy.batch_size"),
+    (["algo.lrr=1e-3"], "algo.lr"),
+    (["algo=td3", "algo.policy_delays=3"], "algo.policy_delay"),
+    (["env.kwargs.tolerence=0.1"], "env.kwargs.tolerance"),
+]
+
+
+@pytest.mark.parametrize("args,meant", NESTED_TYPOS, ids=[a[-1] for a, _ in NESTED_TYPOS])
+def test_a_misspelt_nested_key_gets_one_line_not_hydras_advice(args, meant, tmp_path):
+    out = sacrl(*args, cwd=tmp_path)
+    assert out.returncode == 2
+    typo = args[-1]
+    assert out.stderr.startswith(f"sacrl: error: {typo} is invalid: ")
+    assert out.stderr.strip().endswith(f"did you mean {meant}?")
+    assert len(out.stderr.strip().splitlines()) == 1 and not out.stdout
+    assert "Hydra" not in out.stderr and "append to your config" not in out.stderr
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_the_key_check_reads_the_composed_config_and_the_schema():
+    conf = Path(config_dir())
+    assert unknown_key(TINY, conf) is None and unknown_key(["+algo.lrr=1e-3"], conf) is None
+    assert unknown_key(["algo=nope", "algo.lr=1"], conf) is None  # Hydra lists the choices
+    grid = unknown_key(["-m", "algo=es,sac", "algo.workers=2"], conf)  # sac's job lacks it
+    assert grid.startswith("algo.workers=2 is invalid: algo.workers is not a key of algo=sac")
+    unset = unknown_key(["env.kwargs.reward_dist_weight=2"], conf)  # a kwarg conf/ leaves out
+    assert unset.endswith("add it with +env.kwargs.reward_dist_weight=2")
+    resume = ["resume=outputs/x", "algo.workers=2"]  # the saved run's keys: resuming checks
+    assert unknown_key(resume, conf) is None
+    assert unknown_key(["resume=x", "evall.every=3"], conf).endswith("did you mean eval.every?")
+    assert "(the keys of eval: every, episodes" in unknown_key(["eval.zzz=1"], conf)
 
 
 def test_unknown_algo_lists_the_choices(tmp_path):

@@ -14,7 +14,7 @@ from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from sacrl import cli_help, grid, objective
+from sacrl import cli, cli_help, grid, objective
 from sacrl import status as run_status
 from sacrl.errors import ConfigError, MissingDependency
 from sacrl.resuming import (
@@ -347,30 +347,11 @@ def _in_a_group(arg: str) -> bool:
     return bool(sep) and "." in key and not key.startswith(("+", "~", "-", "hydra."))
 
 
-def unknown_top_key(args: list[str]) -> str | None:
-    """The line for an override whose top-level key sacrl's config lacks (``total_frame=``),
-    before Hydra answers it with its advice to add the key with ``+``."""
-    conf = Path(config_dir())
-    top = {str(k) for k in OmegaConf.load(conf / "config.yaml")} | {
-        p.name for p in conf.iterdir() if p.is_dir()
-    }
-    for arg in args:
-        key, sep, value = arg.partition("=")
-        if sep and not key.startswith(("+", "~", "-", "hydra")) and "/" not in key:
-            head, dot, rest = key.partition(".")
-            if head not in top:
-                import difflib
-
-                near = difflib.get_close_matches(head, sorted(top - {"defaults"}), n=1)
-                line = f"{key}={value} is invalid: {head} is not a key of sacrl's config"
-                return line + (f"; did you mean {near[0]}{dot}{rest}?" if near else "")
-    return None
-
-
 def main() -> int:
-    if "--help" in sys.argv[1:] or "-h" in sys.argv[1:]:  # sacrl's page; Hydra's: --hydra-help
-        return cli_help.show(sys.argv[1:], Path(config_dir()))
-    line = moved_key(sys.argv[1:]) or unknown_top_key(sys.argv[1:])
+    args = sys.argv[1:]
+    if "--help" in args or "-h" in args:  # sacrl's page; Hydra's own: --hydra-help
+        return cli_help.show(args, Path(config_dir()))
+    line = moved_key(args) or cli.unknown_key(args, Path(config_dir()))
     if line is not None:
         print(f"sacrl: error: {line}", file=sys.stderr)
         return EXIT["config"]

@@ -1,10 +1,14 @@
-"""The command line before Hydra reads it: the group choices it makes, the defaults they
-compose to (Hydra's compose API) and the schema model (``sacrl.schema``) of a node there, so
-``algo.`` keys are the chosen algo's. ``cli_help`` builds the ``--help`` page from them. No
-torch: it answers within a second."""
+"""The command line before Hydra reads it: a misspelt key (``eval.everyy=100``,
+``algo.lrr=1e-3``) gets one line with the key it meant, where Hydra would advise adding it
+with ``+``. The check composes the defaults of the command line's group choices (Hydra's
+compose API) and reads the keys the schema (``sacrl.schema``) knows there, so ``algo.`` keys
+are the chosen algo's. No torch: a typo is answered within a second. ``cli_help`` builds the
+``--help`` page from the same pieces."""
 
 from __future__ import annotations
 
+import difflib
+import re
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, get_args, get_origin
 
@@ -86,6 +90,68 @@ def compositions(args: list[str], names: set[str]) -> list[list[str]] | None:
     for i, choices in enumerate(swept):
         out += [fixed + first[:i] + [alt] + first[i + 1 :] for alt in choices[1:]]
     return out
+
+
+# -- a misspelt key ------------------------------------------------------------------------
+
+
+def unknown_key(args: list[str], conf: Path) -> str | None:
+    """The line for an override (``eval.everyy=100``, ``algo.lrr=1e-3``) of a key that the
+    composed config lacks: the key it meant, or those it has; for a key the schema knows but
+    conf/ does not set, how to add it. A resume or a branch checks top-level keys only (its
+    other keys are the saved run's, checked against that config)."""
+    if any(a.split("=")[0] in OWN_CONFIG for a in args):
+        return None
+    names = set(groups(conf))
+    plain = [
+        (key, value)
+        for key, sep, value in (a.partition("=") for a in args)
+        if sep and key and not key.startswith(("+", "~", "-", "hydra"))
+        and not re.search(r"[/@]", key) and key not in names
+    ]  # fmt: skip
+    top = {str(k) for k in OmegaConf.load(conf / "config.yaml")} | names
+    if all(key in top for key, _ in plain):
+        return None  # top-level keys only, all known: nothing to compose
+    depth = 1 if any(key in ("resume", "branch") for key, _ in plain) else None
+    runs = compositions(args, names) if plain else None
+    for choices in runs or []:
+        composed = defaults(conf, choices)
+        if composed is None:
+            return None
+        for key, value in plain:
+            line = _missing(key, value, *composed, depth=depth)
+            if line is not None:
+                return line
+    return None
+
+
+def _missing(key: str, value: str, data: dict, picked: dict, depth: int | None) -> str | None:
+    parts, node = key.split("."), data
+    for i, name in enumerate(parts[:depth]):
+        if not isinstance(node, dict):
+            return None  # a list index, a null node: Hydra's own check
+        if name not in node:
+            return _unknown(key, value, parts, i, node, data, picked)
+        node = node[name]
+    return None
+
+
+def _unknown(key, value, parts, i, node, data, picked) -> str:
+    path, name = parts[:i], parts[i]
+    model = schema_at(path, data)
+    head = path[0] if path else None
+    where = f"{head}={picked[head]}" if head in picked else "sacrl's config"
+    field = ".".join([*path, name])
+    if name in keys(model):
+        return f"{key}={value}: {where} does not set {field}; add it with +{key}={value}"
+    known = [k for k in dict.fromkeys([*node, *settings(model)]) if not str(k).startswith("_")]
+    near = difflib.get_close_matches(name, sorted(set(known)), n=1)
+    line = f"{key}={value} is invalid: {field} is not a key of {where}"
+    if near:
+        return line + f"; did you mean {'.'.join([*path, near[0], *parts[i + 1 :]])}?"
+    if model is None or model.model_config.get("extra") == "allow":  # another library's keys
+        return line + f"; add it with +{key}={value}"
+    return line + f" (the keys{' of ' + '.'.join(path) if path else ''}: {', '.join(known)})"
 
 
 # -- the schema's keys ---------------------------------------------------------------------
