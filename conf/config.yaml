@@ -3,7 +3,7 @@
 defaults:
   - algo: sac
   - env: reacher
-  - logger: csv
+  - logger: none         # where metrics go beside metrics.csv (always written): tensorboard, wandb
   - runtime: default
   - _self_
 

@@ -11,11 +11,12 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from omegaconf import open_dict
 
 from sacrl import checkpoint as ckpt
 from sacrl.app import config_dir
 from sacrl.cli import unknown_key
-from tests.conftest import TINY
+from tests.conftest import TINY, make_cfg
 from tests.helpers import sacrl
 
 REPO = Path(__file__).resolve().parents[1]
@@ -73,6 +74,32 @@ def test_the_key_check_reads_the_composed_config_and_the_schema():
     assert unknown_key(resume, conf) is None
     assert unknown_key(["resume=x", "evall.every=3"], conf).endswith("did you mean eval.every?")
     assert "(the keys of eval: every, episodes" in unknown_key(["eval.zzz=1"], conf)
+
+
+@pytest.mark.parametrize("value", ["csv", "[csv,tensorboard]"])
+def test_logger_csv_says_metrics_csv_is_always_written(value, tmp_path):
+    out = sacrl(f"logger={value}", cwd=tmp_path)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+    assert out.stderr.startswith(f"sacrl: error: logger={value} is invalid: metrics.csv is "
+                                 "always written")  # fmt: skip
+    assert "tensorboard or wandb beside it" in out.stderr and not (tmp_path / "outputs").exists()
+    if value != "csv":
+        assert out.stderr.strip().endswith("use logger=tensorboard")
+
+
+def test_an_old_run_folder_with_the_csv_logger_resumes(tmp_path):
+    """A folder written while logger=csv was the default (``logger: {csv: {}}``) resumes."""
+    from sacrl.run import train
+
+    run_dir = tmp_path / "run"
+    cfg = make_cfg()
+    with open_dict(cfg):
+        cfg.logger = {"csv": {}}
+    assert train(cfg, run_dir)["status"] == "done"
+    assert "csv: {}" in (run_dir / "config.yaml").read_text()
+    out = sacrl(f"resume={run_dir}", "total_frames=400", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "done after 400 frames" in out.stdout
 
 
 def test_unknown_algo_lists_the_choices(tmp_path):

@@ -7,10 +7,12 @@ from pathlib import Path
 
 import pytest
 from hydra.utils import instantiate
+from omegaconf import OmegaConf
 
 from sacrl.algos import SeedView
 from sacrl.app import config_dir
 from sacrl.envs import make_env
+from sacrl.errors import ConfigError
 from sacrl.schema import validate
 from tests.conftest import make_cfg
 from tests.helpers import ALGOS, ENVS, LOGGERS, OPTIONAL_ENVS, config_choices
@@ -20,7 +22,31 @@ CONF = Path(config_dir())
 
 def test_every_group_has_choices():
     assert "sac" in ALGOS and {"reacher", "ant"} <= set(ENVS)
-    assert {"csv", "tensorboard", "wandb", "none"} <= set(LOGGERS)
+    assert {"tensorboard", "wandb", "none"} <= set(LOGGERS)
+
+
+def test_the_logger_group_says_where_metrics_go_beside_metrics_csv():
+    """metrics.csv is always written: the default logger adds nothing, and there is no
+    logger=csv (the command line's check says so, test_cli)."""
+    assert "csv" not in LOGGERS and dict(make_cfg().logger) == {"none": {}}
+
+
+def test_an_old_run_folders_csv_logger_still_validates():
+    """Run folders written while logger=csv was the default hold ``logger: {csv: {}}`` (the
+    studies' folders; some of them are older still, with keys that moved since)."""
+    cfg = make_cfg()
+    cfg.logger = {"csv": {}}
+    validate(cfg)
+    old = sorted((Path(__file__).parents[1] / "studies").glob("*/runs/*/config.yaml"))
+    old = [p for p in old if "csv" in OmegaConf.load(p).logger]
+    passed = 0
+    for path in old:
+        try:
+            validate(OmegaConf.load(path))
+            passed += 1
+        except ConfigError as err:
+            assert "logger" not in str(err), path
+    assert passed
 
 
 @pytest.mark.parametrize("algo,env", list(itertools.product(ALGOS, ENVS)))
@@ -43,8 +69,8 @@ def test_logger_composes(logger):
 
 
 def test_several_loggers_at_once():
-    cfg = make_cfg("logger=[csv,tensorboard,wandb]")
-    assert set(cfg.logger) == {"csv", "tensorboard", "wandb"}
+    cfg = make_cfg("logger=[tensorboard,wandb]")
+    assert set(cfg.logger) == {"tensorboard", "wandb"}
 
 
 @pytest.mark.parametrize("experiment", config_choices("experiment"))

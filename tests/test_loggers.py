@@ -207,7 +207,8 @@ def test_a_leg_switch_run_logs_every_metrics_row_to_wandb(tmp_path):
 
 def test_a_logger_is_any_target_node_with_no_registry(tmp_path):
     """A logger added by config alone: its ``_target_`` is built with the run folder and the
-    config, gets every metrics row; csv and none name no constructor and add nothing."""
+    config, gets every metrics row; none (and csv, in older run folders) name no
+    constructor and add nothing."""
     from sacrl.run import train
     from tests.conftest import make_cfg
     from tests.helpers import RecordingLogger

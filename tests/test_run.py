@@ -15,7 +15,7 @@ from tests.helpers import flat_params, rows, without_final_eval
 
 @pytest.mark.parametrize("env", ["reacher", "ant"])
 def test_tiny_run_writes_metrics_checkpoint_and_logger_files(env, tmp_path):
-    cfg = make_cfg(f"env={env}", "logger=[csv,tensorboard,wandb]")
+    cfg = make_cfg(f"env={env}", "logger=[tensorboard,wandb]")
     summary = train(cfg, tmp_path)
     assert summary["status"] == "done" and summary["frames"] == 300
     table = rows(tmp_path)

@@ -1,2 +1,2 @@
-# No logger beyond metrics.csv, which every run writes.
+# The default: no logger beside metrics.csv, which every run writes (reports and resume read it).
 none: {}

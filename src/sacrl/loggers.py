@@ -1,7 +1,7 @@
 """Loggers beside ``metrics.csv``: TensorBoard events and an offline wandb run.
 
 ``metrics.csv`` is always written (reports and resume read it); the ``logger`` config group
-adds these. ``logger=csv`` (the default) and ``logger=none`` add nothing.
+adds these beside it. ``logger=none``, the default, adds nothing.
 """
 
 from __future__ import annotations
@@ -163,7 +163,8 @@ _BEFORE_TARGETS = {
 
 def make_loggers(logger_cfg: Mapping[str, Any] | None, run_dir: Path, config: dict) -> list:
     """One logger per node of the ``logger`` group that names a constructor (``_target_``);
-    ``csv`` and ``none`` name none: metrics.csv is written anyway."""
+    ``none`` names none (nor does ``csv``, in older run folders): metrics.csv is written
+    anyway."""
     from hydra.utils import get_object  # not instantiate: it would wrap MissingDependency
 
     loggers = []

@@ -22,9 +22,17 @@ MOVED.update({key: f"offpolicy.{key}" for key in OFFPOLICY})
 REMOVED = ("eval_overlap", "offpolicy.collect_overlap", "algo.compile")
 
 
+# logger=csv was removed: metrics.csv is written by every run, so that choice added nothing. A
+# run folder written before holds ``logger: {csv: {}}``, which the schema still accepts.
+REMOVED_LOGGERS = ("csv",)
+
+
 def moved_line(key: str, value: object) -> str | None:
-    """The error line for an old key (``key=value``), or None for a key that did not move."""
+    """The error line for an old key (``key=value``) or an old ``logger=`` choice, or None
+    for one that did not move."""
     key = key.lstrip("+~")
+    if key == "logger" and isinstance(value, str):
+        return removed_logger(value)
     if key in MOVED:
         if key.endswith("_generations"):
             return f"{key}={value} is invalid: use {MOVED[key]}= (env frames, not generations)"
@@ -35,3 +43,23 @@ def moved_line(key: str, value: object) -> str | None:
             "project's hosts; docs/performance.md)"
         )
     return None
+
+
+def removed_logger(value: str) -> str | None:
+    """The line for ``logger=csv`` (also in a list, ``logger=[csv,tensorboard]``, or a sweep,
+    ``logger=csv,wandb``), with the command line that means what it meant."""
+    listed = value.startswith("[")
+    names = [n.strip() for n in value.strip("[]").split(",")]
+    if not any(n in REMOVED_LOGGERS for n in names):
+        return None
+    rest = [n for n in names if n not in REMOVED_LOGGERS]
+    if len(names) > 1 and not listed:  # a sweep over loggers: csv's runs had none
+        use = "logger=" + ",".join("none" if n in REMOVED_LOGGERS else n for n in names)
+    elif not rest:
+        use = "logger=none (the default), or leave logger= out"
+    else:  # the loggers of one run: the others
+        use = f"logger={rest[0]}" if len(rest) == 1 else f"logger=[{','.join(rest)}]"
+    return (
+        f"logger={value} is invalid: metrics.csv is always written (reports and resume read "
+        f"it), and logger= adds tensorboard or wandb beside it; use {use}"
+    )

@@ -25,7 +25,8 @@ class Logger(Open):
 
 
 class Plain(Strict):
-    """``logger=csv`` (metrics.csv is always written) and ``logger=none``: no settings."""
+    """``logger=none`` (metrics.csv is always written; the group adds loggers beside it): no
+    settings."""
 
 
 class TensorBoard(Strict):
@@ -41,7 +42,7 @@ class Wandb(Strict):
 
 
 LOGGERS: dict[str, type[Strict]] = {
-    "csv": Plain,
+    "csv": Plain,  # run folders from before logger=csv was removed (schema.moved) hold it
     "none": Plain,
     "tensorboard": TensorBoard,
     "wandb": Wandb,

@@ -1,2 +1,0 @@
-# metrics.csv only (always written: reports and resume read it).
-csv: {}
