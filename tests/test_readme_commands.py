@@ -51,8 +51,34 @@ def test_the_readme_shows_commands():
     assert len(CASES) > 20
 
 
+def trunk_of(folder: str) -> list[str]:
+    """The words of the README command that makes the run folder ``folder``."""
+    for line, words in CASES:
+        if f"hydra.run.dir={folder}" in line and not any(w.startswith("branch=") for w in words):
+            return words
+    raise AssertionError(f"the README branches from {folder}, which no command of it makes")
+
+
+def check_branch(words: list[str], tmp_path: Path) -> None:
+    """A branch command: its overrides on the config of the README's trunk command."""
+    from omegaconf import OmegaConf
+
+    from sacrl.resuming import branched_config
+
+    spec = next(w for w in words if w.startswith("branch=")).split("=", 1)[1]
+    folder, at, frames = spec.partition("@")
+    parent = tmp_path / folder
+    parent.mkdir(parents=True)
+    OmegaConf.save(make_cfg(*trunk_of(folder), tiny=False), parent / "config.yaml")
+    others = [w for w in words if not w.startswith("branch=")]
+    validate(branched_config(f"{parent}{at}{frames}", others))
+
+
 @pytest.mark.parametrize("line,words", CASES, ids=[c[0][:60] for c in CASES])
-def test_a_readme_command_passes_the_check(line, words):
+def test_a_readme_command_passes_the_check(line, words, tmp_path):
+    if any(w.startswith("branch=") for w in words):
+        check_branch(words, tmp_path)
+        return
     if line.startswith("$ "):  # an example of a refusal, shown with its output
         with pytest.raises(ConfigError):
             validate(make_cfg(*words, tiny=False))
