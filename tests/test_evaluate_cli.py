@@ -8,6 +8,7 @@ import json
 import imageio.v3 as iio
 import pytest
 
+from sacrl.errors import ConfigError
 from sacrl.evaluate import main
 from sacrl.run import train
 from tests.conftest import make_cfg, metrics_rows
@@ -76,3 +77,14 @@ def test_help_prints_the_usage_instead_of_taking_it_for_a_run_folder(tmp_path):
     assert out.returncode == 0 and "usage" not in out.stderr
     assert "python -m sacrl.evaluate" in out.stdout and "episodes" in out.stdout
     assert not (tmp_path / "--help").exists()
+
+
+def test_a_grid_jobs_folder_whose_name_holds_equals_is_the_run_folder(tmp_path):
+    from sacrl.evaluate import parse_args
+
+    job = tmp_path / "algo=td3,seed=1"
+    job.mkdir()
+    run_dir, options = parse_args([str(job), "episodes=2"])
+    assert run_dir == job and options["episodes"] == 2
+    with pytest.raises(ConfigError, match="usage"):
+        parse_args(["episodes=2"])  # no folder first

@@ -49,7 +49,8 @@ def parse_args(argv: list[str]) -> tuple[Path, dict]:
     if argv and argv[0] in ("-h", "--help"):
         print(__doc__.strip())
         raise SystemExit(0)
-    if not argv or "=" in argv[0]:
+    # a grid job's folder holds "=" in its name (algo=td3,seed=1): a folder is the run
+    if not argv or ("=" in argv[0] and not Path(argv[0]).is_dir()):
         raise ConfigError("usage: python -m sacrl.evaluate <run_dir> [key=value ...]")
     options = dict(DEFAULTS)
     for item in argv[1:]:
