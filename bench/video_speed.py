@@ -65,12 +65,8 @@ def sacrl_side(frames: int):
 
 
 def gymnasium_side(frames: int) -> tuple[int, float]:
-    import gymnasium as gym
-
     start = time.perf_counter()
-    env = gym.make("Ant-v5", render_mode="rgb_array", width=SIZE[0], height=SIZE[1])
-    env.reset(seed=7)
-    env.action_space.seed(7)
+    env = ant()
     env.render()
     for _ in range(frames - 1):
         _, _, terminated, truncated, _ = env.step(env.action_space.sample())
@@ -81,45 +77,104 @@ def gymnasium_side(frames: int) -> tuple[int, float]:
     return frames, time.perf_counter() - start
 
 
-def stages(repeats: int = 20) -> dict[str, float]:
-    """Milliseconds a frame of Ant at 640x480 spends in each stage (gymnasium's viewer)."""
+def ant(seed: int = 7):
     import gymnasium as gym
+
+    env = gym.make("Ant-v5", render_mode="rgb_array", width=SIZE[0], height=SIZE[1])
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    return env
+
+
+def stages(frames: int = 10, passes: int = 3) -> dict[str, float]:
+    """Milliseconds a frame of Ant spends in each stage, gymnasium's default viewer beside
+    sacrl's (``sacrl.video.frame_reader``), interleaved ``passes`` times: medians."""
     import mujoco
     import numpy as np
 
-    env = gym.make("Ant-v5", render_mode="rgb_array", width=SIZE[0], height=SIZE[1])
-    env.reset(seed=7)
-    env.render()
-    v = env.unwrapped.mujoco_renderer.viewer
+    from sacrl.video import frame_reader
+
+    gym_env, sacrl_env = ant(), ant()
+    gym_env.render()
+    sacrl_read = frame_reader(sacrl_env)
+    g, s = gym_env.unwrapped.mujoco_renderer.viewer, sacrl_env.unwrapped.mujoco_renderer.viewer
     rgb = np.empty(3 * SIZE[0] * SIZE[1], np.uint8)
     depth = np.empty(SIZE[0] * SIZE[1], np.float32)
-    read = mujoco.mjr_readPixels
-    flags = mujoco.mjtRndFlag
 
-    def ms(fn) -> float:
-        start = time.perf_counter()
-        for _ in range(repeats):
-            fn()
-        return (time.perf_counter() - start) / repeats * 1e3
-
-    def draw_without(flag=None):
+    def draw(v, flag=None):
+        v.make_context_current()
         if flag is not None:
             v.scn.flags[flag] = 0
         mujoco.mjr_render(v.viewport, v.scn, v.con)
         if flag is not None:
             v.scn.flags[flag] = 1
 
-    out = {
-        "env.render()": ms(env.render),
-        "env.step": ms(lambda: env.step(env.action_space.sample())),
-        "mjr_render": ms(draw_without),
-        "mjr_render, no shadows": ms(lambda: draw_without(flags.mjRND_SHADOW)),
-        "mjr_render, no reflection": ms(lambda: draw_without(flags.mjRND_REFLECTION)),
-        "mjr_readPixels rgb": ms(lambda: read(rgb, None, v.viewport, v.con)),
-        "mjr_readPixels rgb+depth": ms(lambda: read(rgb, depth, v.viewport, v.con)),
-    }  # fmt: skip
-    env.close()
-    return out
+    def read(v, depth=None):
+        v.make_context_current()
+        mujoco.mjr_readPixels(rgb, depth, v.viewport, v.con)
+
+    flags = mujoco.mjtRndFlag
+    work = {
+        "gymnasium env.render()": lambda: (g.make_context_current(), gym_env.render()),
+        "sacrl frame": sacrl_read,
+        "env.step": lambda: gym_env.step(gym_env.action_space.sample()),
+        "mjr_render (shadow map 4096)": lambda: draw(g),
+        "mjr_render, shadow map 2048": lambda: draw(s),
+        "mjr_render, no shadows": lambda: draw(g, flags.mjRND_SHADOW),
+        "mjr_render, no reflection": lambda: draw(g, flags.mjRND_REFLECTION),
+        "mjr_readPixels rgb": lambda: read(g),
+        "mjr_readPixels rgb+depth": lambda: read(g, depth),
+    }
+    ms = {k: [] for k in work}
+    for _ in range(passes):
+        for key, fn in work.items():
+            start = time.perf_counter()
+            for _ in range(frames):
+                fn()
+            ms[key].append((time.perf_counter() - start) / frames * 1e3)
+    gym_env.close()
+    sacrl_env.close()
+    return {k: statistics.median(v) for k, v in ms.items()}
+
+
+def picture(frames: int = 30) -> dict[str, float]:
+    """sacrl's Ant frames against gymnasium's ``render()`` at the same states (seeded random
+    actions): the share of pixels that differ and the PSNR, beside the PSNR of the MP4's
+    decoded frames against the frames sent to it (H.264's own loss)."""
+    import imageio.v3 as iio
+    import numpy as np
+
+    from sacrl.video import Mp4, frame_reader
+
+    def run(read_of) -> np.ndarray:
+        env = ant()
+        read = read_of(env)
+        out = [read().copy()]  # the viewer made here, its camera aimed at the reset's pose
+        for _ in range(frames - 1):
+            env.step(env.action_space.sample())
+            out.append(read().copy())
+        env.close()
+        return np.stack(out)
+
+    theirs, ours = run(lambda env: env.render), run(frame_reader)
+    path = Path(tempfile.mkdtemp()) / "picture.mp4"
+    with Mp4(path, 20) as mp4:
+        for frame in ours:
+            mp4.write(frame)
+    decoded = iio.imread(path)
+
+    def psnr(a, b) -> float:
+        mse = np.mean((a.astype(np.float64) - b) ** 2)
+        return float("inf") if mse == 0 else float(10 * np.log10(255**2 / mse))
+
+    differ = np.abs(ours.astype(np.int16) - theirs).max(-1)
+    return {
+        "frames": frames,
+        "pixels_differing": float((differ > 0).mean()),
+        "pixels_differing_by_more_than_8": float((differ > 8).mean()),
+        "psnr_db_vs_gymnasium": psnr(ours, theirs),
+        "psnr_db_h264": psnr(decoded, ours),
+    }
 
 
 def main() -> None:
@@ -138,7 +193,7 @@ def main() -> None:
             rows.append({"round": i, "way": way, "frames": n, "seconds": s, "fps": n / s,
                          "loadavg": open("/proc/loadavg").read().split()[:3]})  # fmt: skip
             print(rows[-1], flush=True)
-    meta["stage_ms"] = stages()
+    meta["stage_ms"], meta["picture"] = stages(), picture()
     meta["loadavg_end"] = open("/proc/loadavg").read()
     meta["minutes"] = (time.time() - started) / 60
     write_results(args.name, meta, rows, body(meta, rows, args))
@@ -148,7 +203,7 @@ def body(meta: dict, rows: list[dict], args) -> list[str]:
     fps = {w: [r["fps"] for r in rows if r["way"] == w] for w in ("sacrl", "gymnasium")}
     med = {w: statistics.median(v) for w, v in fps.items()}
     ratios = [s / g for s, g in zip(fps["sacrl"], fps["gymnasium"], strict=True)]
-    h = meta["host"]
+    h, p = meta["host"], meta["picture"]
     lines = [
         f"Host: {h['cpu']}, {h['cores']} cores; commit {meta['commit']}; "
         f"{time.strftime('%Y-%m-%d %H:%M')}, {meta['minutes']:.1f} min. Load average (1, 5, "
@@ -167,12 +222,19 @@ def body(meta: dict, rows: list[dict], args) -> list[str]:
         f"sacrl / gymnasium: **{statistics.median(ratios):.2f}** (rounds: "
         f"{', '.join(f'{x:.2f}' for x in ratios)}).",
         "",
-        "Where a frame's time goes (gymnasium's viewer, ms a frame, 20 frames each, after the "
-        "rounds):",
+        "Where a frame's time goes, after the rounds (ms a frame; gymnasium's default viewer "
+        "and sacrl's, one Ant env each, 10 frames a stage, the stages interleaved 3 times, "
+        "medians):",
         "",
         "| stage | ms |",
         "|---|---|",
         *(f"| {k} | {v:.1f} |" for k, v in meta["stage_ms"].items()),
+        "",
+        f"The picture ({p['frames']} frames at the same states, seeded random actions): "
+        f"{p['pixels_differing']:.3%} of sacrl's pixels differ from gymnasium's `render()` "
+        f"({p['pixels_differing_by_more_than_8']:.3%} by more than 8 of 255), PSNR "
+        f"{p['psnr_db_vs_gymnasium']:.1f} dB against it; the MP4's decoded frames are "
+        f"{p['psnr_db_h264']:.1f} dB from the frames sent to it (H.264's own loss).",
     ]
     return lines
 

@@ -66,3 +66,25 @@ def test_frames_are_renders_pixels_with_two_envs_drawing_in_turn(env_id):
     assert not np.array_equal(*frames)  # each drew its own env
     for env in envs:
         env.close()
+
+
+def test_ants_picture_is_gymnasiums_but_for_the_shadow_maps_edges():
+    """The one change from gymnasium's default picture: a 2048-pixel shadow map for 4096."""
+
+    def frames(reader) -> np.ndarray:
+        env = gym.make("sacrl/AntLegs-v0", render_mode="rgb_array", width=160, height=120)
+        env.reset(seed=0)
+        env.action_space.seed(0)
+        read = reader(env)  # the viewer made after the reset, as record_rollout makes it
+        out = [read().copy()]
+        for _ in range(3):
+            env.step(env.action_space.sample())
+            out.append(read().copy())
+        shadow = env.unwrapped.model.vis.quality.shadowsize
+        env.close()
+        return np.stack(out), shadow
+
+    (theirs, default), (ours, shadow) = frames(lambda env: env.render), frames(video.frame_reader)
+    assert (default, shadow) == (4096, video.SHADOW_SIZE) == (4096, 2048)
+    differ = np.abs(ours.astype(int) - theirs).max(-1) > 0
+    assert 0 < differ.mean() < 0.005

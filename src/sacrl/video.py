@@ -3,14 +3,17 @@
 A video is an episode of the run's own TorchRL env built with ``render_size`` (the same
 gymnasium id and kwargs, so the same reward and the same disabled legs), a frame after the
 reset and after every step, each sent to the encoder (ffmpeg, its own process) as soon as it
-is drawn: no episode of frames held in memory, the encoding done beside the rendering.
+is drawn: no episode of frames held in memory.
 
-A MuJoCo env's frame is the picture of gymnasium's ``render()`` (its offscreen viewer, scene,
-camera and options), drawn and read without the depth buffer ``render()`` reads too and
-throws away (tests/test_video_progress.py checks the pixels against ``render()``). Other
-envs (Drake) give ``render()``'s. MuJoCo renders through EGL (``MUJOCO_GL=egl``, set here
-unless the user chose another backend); without a GPU that is Mesa's llvmpipe, where the
-shadow and reflection passes are most of a frame's time (bench/video_speed.py).
+A MuJoCo env's frame is drawn by gymnasium's own offscreen viewer (its scene, camera and
+options, so ``render()`` gives the same pixels, tested) without the depth buffer ``render()``
+reads too and throws away, and with the light's shadow map at ``SHADOW_SIZE`` squared
+instead of MuJoCo's default 4096: rendering through EGL without a GPU is Mesa's llvmpipe,
+where drawing that map took about a third of a frame's time. Ant's picture then differs
+from gymnasium's default in 0.045% of its pixels, on shadow edges (41.2 dB PSNR against it),
+less than H.264 loses at imageio's default quality (39.1 dB); bench/video_speed.py measures
+both. Other envs (Drake) give ``render()``'s frames. ``MUJOCO_GL=egl`` is set here unless the
+user chose another backend.
 """
 
 from __future__ import annotations
@@ -30,16 +33,21 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 WIDTH, HEIGHT = 480, 360
 MAX_STEPS = 100_000  # a safety net: episodes end through the env's own time limit
+SHADOW_SIZE = 2048  # pixels a side of the shadow map (a model asking for less keeps its own)
 
 
 def frame_reader(raw) -> Callable[[], np.ndarray]:
     """A function returning the gymnasium env ``raw``'s current frame as ``render()`` would
-    (height x width x 3 uint8; a view, valid until the next call)."""
+    (height x width x 3 uint8; a view, valid until the next call). For a MuJoCo env made
+    with ``render_mode="rgb_array"``, called before its first ``render()``, it also sets the
+    shadow map's size for that env's viewer (and its ``render()``)."""
     renderer = getattr(raw.unwrapped, "mujoco_renderer", None)
     if renderer is None or raw.render_mode != "rgb_array":
         return raw.render
     import mujoco
 
+    quality = raw.unwrapped.model.vis.quality  # read when the viewer's GL context is made
+    quality.shadowsize = min(quality.shadowsize, SHADOW_SIZE)
     viewer = offscreen_viewer(renderer)
     if renderer.camera_id is not None:  # as OffScreenViewer.render sets it for every frame
         viewer.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
