@@ -211,3 +211,18 @@ def test_a_resume_sets_a_key_that_the_default_groups_lack(tmp_path):
     assert '"algo.workers": [1, 2]' in resumes and '"total_frames": [600, 1200]' in resumes
     group = sacrl(f"resume={run_dir}", "algo=td3", cwd=tmp_path)
     assert group.returncode == 2 and "keeps its config groups" in group.stderr
+
+
+def test_a_grid_jobs_folder_resumes_and_branches_without_quotes(tmp_path):
+    """Grid job folders are named by their overrides (``algo=sac,seed=0``): Hydra would read
+    the comma as a sweep, so sacrl quotes a resume=/branch= value that names a folder."""
+    from sacrl.app import quoted_folders
+
+    job = tmp_path / "g" / "algo=sac,seed=0"
+    out = sacrl(*TINY, f"hydra.run.dir='{job}'", cwd=tmp_path)  # quoted: Hydra's grammar
+    assert out.returncode == 0, out.stderr[-2000:]
+    out = sacrl(f"resume={job}", "total_frames=400", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert f"results in {job}" in out.stdout
+    assert quoted_folders([f"branch={job}@300", "seed=0,1", "resume=auto"]) == [
+        f"branch='{job}@300'", "seed=0,1", "resume=auto"]  # fmt: skip

@@ -330,6 +330,25 @@ def moved_key(args: list[str]) -> str | None:
     return None
 
 
+FOLDER_KEYS = ("resume", "branch", "init_from")
+
+
+def quoted_folders(args: list[str]) -> list[str]:
+    """``resume=``, ``branch=`` and ``init_from=`` values that name an existing folder or file,
+    quoted for Hydra: a grid job's folder holds ``=`` and ``,`` (``algo=td3,seed=1``), which
+    Hydra's grammar would read as a sweep."""
+    out = []
+    for arg in args:
+        key, sep, value = arg.partition("=")
+        path = value.split("@")[0] if key == "branch" else value
+        special = any(c in value for c in ",=[]{}()'\" ")
+        if sep and key in FOLDER_KEYS and special and path and Path(path).exists():
+            value = value.replace("\\", "\\\\").replace("'", "\\'")
+            arg = f"{key}='{value}'"
+        out.append(arg)
+    return out
+
+
 def resume_args(args: list[str]) -> list[str]:
     """A resume's overrides of keys inside a group (``algo.workers=2``) as Hydra's
     override-or-add (``++algo.workers=2``). Hydra applies them to the default groups
@@ -355,6 +374,6 @@ def main() -> int:
     if line is not None:
         print(f"sacrl: error: {line}", file=sys.stderr)
         return EXIT["config"]
-    sys.argv[1:] = resume_args(sys.argv[1:])
+    sys.argv[1:] = resume_args(quoted_folders(sys.argv[1:]))
     _hydra_main()
     return grid.result()  # a grid's: non-zero when one of its jobs did not finish
