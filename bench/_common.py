@@ -34,9 +34,9 @@ def host() -> dict:
 
 def commit() -> str:
     """The checkout's commit, marked when src/, bench/ or conf/ differ from it."""
-    here = Path(__file__).parent
-    sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True)
-    dirty = subprocess.run(["git", "status", "--porcelain", "src", "bench", "conf"], cwd=here,
+    root = Path(__file__).resolve().parents[1]  # the paths below are the repository's
+    sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True)
+    dirty = subprocess.run(["git", "status", "--porcelain", "src", "bench", "conf"], cwd=root,
                            capture_output=True, text=True)  # fmt: skip
     return sha.stdout.strip() + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
 

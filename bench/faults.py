@@ -466,7 +466,10 @@ def refused_hydra(tmp: Path) -> tuple[bool, str]:
     before = {p.name: p.read_bytes() for p in (run / ".hydra").iterdir()}
     out = sacrl(*TINY, "seed=3", f"hydra.run.dir={run}", cwd=tmp)
     after = {p.name: p.read_bytes() for p in (run / ".hydra").iterdir()}
-    return out.returncode == 2 and before == after, f"exit {out.returncode}, .hydra same: {before == after}"  # noqa: E501
+    return (
+        out.returncode == 2 and before == after,
+        f"exit {out.returncode}, .hydra same: {before == after}",
+    )  # noqa: E501
 
 
 @case(
@@ -533,9 +536,16 @@ def grid_killed_worker(tmp: Path) -> tuple[bool, str]:
     if lock and lock[0] == "pid":
         os.kill(int(lock[1]), signal.SIGKILL)
     proc.communicate(timeout=600)
-    jobs = json.loads((sweep / "grid.json").read_text())["jobs"] if (sweep / "grid.json").exists() else []  # noqa: E501
+    jobs = (
+        json.loads((sweep / "grid.json").read_text())["jobs"]
+        if (sweep / "grid.json").exists()
+        else []
+    )  # noqa: E501
     states = [j["status"] for j in jobs]
-    return states[:1] == ["killed"] and states[1:] == ["done", "done"], f"exit {proc.returncode}, jobs {states}"  # noqa: E501
+    return states[:1] == ["killed"] and states[1:] == [
+        "done",
+        "done",
+    ], f"exit {proc.returncode}, jobs {states}"  # noqa: E501
 
 
 def _limited(limit: int):
@@ -643,7 +653,9 @@ def resume_frames(tmp: Path) -> tuple[bool, str]:
     proc.wait()
     out = sacrl(f"resume={run}", "total_frames=3000", cwd=tmp)
     entry = json.loads((run / "resumes.jsonl").read_text().splitlines()[-1])
-    return out.returncode == 0 and isinstance(entry["frames"], int), f"frames recorded: {entry['frames']}"  # noqa: E501
+    return out.returncode == 0 and isinstance(
+        entry["frames"], int
+    ), f"frames recorded: {entry['frames']}"  # noqa: E501
 
 
 BAD = ["seed=-1", "algo.hidden_sizes=[0]", "algo.hidden_sizes=[-5]", "algo.hidden_sizes=[64,0]",
