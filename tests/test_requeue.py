@@ -86,7 +86,7 @@ def test_resume_auto_continues_leaves_done_and_refuses_another_config(tmp_path):
 @pytest.mark.slow  # about 40 s: two grids and a lone run
 def test_a_killed_grid_relaunched_with_resume_auto_finishes_every_job(tmp_path):
     sweep, alone = tmp_path / "g", tmp_path / "alone"
-    command = ["-m", "seed=0,1", *LONG, "resume=auto", f"hydra.sweep.dir={sweep}"]
+    command = ["-m", "seed=0,1,2", *LONG, "resume=auto", f"hydra.sweep.dir={sweep}"]
     proc = subprocess.Popen([sys.executable, "-m", "sacrl", *command], cwd=tmp_path,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
     deadline, seen = time.time() + 300, 0
@@ -100,6 +100,7 @@ def test_a_killed_grid_relaunched_with_resume_auto_finishes_every_job(tmp_path):
         seen >= 200
         and json.loads((sweep / "seed=0" / "status.json").read_text())["status"] == "done"
     )
+    assert not (sweep / "seed=2").exists()  # killed before the third job began
     first = (sweep / "seed=0" / "metrics.csv").read_bytes()
 
     out = sacrl(*command, cwd=tmp_path)
@@ -112,7 +113,7 @@ def test_a_killed_grid_relaunched_with_resume_auto_finishes_every_job(tmp_path):
     a, b = algo_state(sweep / "seed=1"), algo_state(alone)
     assert all(torch.equal(a[k], b[k]) for k in a)
     jobs = json.loads((sweep / "grid.json").read_text())["jobs"]
-    assert [j["status"] for j in jobs] == ["done", "done"]
+    assert [j["status"] for j in jobs] == ["done", "done", "done"]  # the third started fresh
 
 
 def test_the_task_returns_its_objective_for_a_sweeper(tmp_path):
