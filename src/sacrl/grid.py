@@ -56,9 +56,11 @@ def job_folder(num: int, overrides: list[str], sweep: Path | None = None) -> str
     without ``+`` prefixes (a resume's ``++``: ``app.resume_args``), sorted, the characters
     a folder name should not hold replaced and a short hash added then (or when the name is
     long); ``job<num>`` for a job the sweep chose nothing for."""
-    command = set(_plan(sweep).get("command", [])) if sweep is not None else set()
-    named = sorted(o.lstrip("+") for o in map(str, overrides) if o not in command
-                   and o.partition("=")[0].lstrip("+~") not in UNNAMED)  # fmt: skip
+    given = {_key(o): o for o in _plan(sweep).get("command", [])} if sweep is not None else {}
+    # a key's last value on the command line is the one Hydra applies: the job's override came
+    # from the command as it is only when that last value is the job's (seed=0 ... seed=0,1)
+    named = sorted(o.lstrip("+") for o in map(str, overrides) if given.get(_key(o)) != o
+                   and _key(o) not in UNNAMED)  # fmt: skip
     raw = ",".join(named)
     if not raw:
         return f"job{num}"
@@ -66,6 +68,10 @@ def job_folder(num: int, overrides: list[str], sweep: Path | None = None) -> str
     if name != raw or len(name) > 120:
         name = f"{name[:110]}~{hashlib.sha1(raw.encode()).hexdigest()[:8]}"
     return name
+
+
+def _key(override: str) -> str:
+    return str(override).partition("=")[0].lstrip("+~")
 
 
 def _plan(sweep: Path) -> dict:

@@ -15,7 +15,7 @@ from sacrl.envs import make_env
 from sacrl.run import train
 from tests.algos.reference import fixed_batch
 from tests.conftest import make_cfg
-from tests.helpers import build_algo, update_once
+from tests.helpers import OPTIONAL_ENVS, build_algo, update_once
 
 ALGOS = sorted(p.stem for p in (Path(config_dir()) / "algo").glob("*.yaml") if p.stem != "es")
 ENVS = sorted(p.stem for p in (Path(config_dir()) / "env").glob("*.yaml"))
@@ -37,8 +37,8 @@ def test_tiny_job_runs(algo, env, tmp_path):
 @pytest.mark.parametrize("env", ENVS)
 def test_es_tiny_job_runs(env, tmp_path):
     """algo=es (its own loop, tests/test_es_loop.py): 2 generations of 4 members, 20 steps."""
-    if env == "drake_reach":
-        pytest.importorskip("pydrake")
+    if env in OPTIONAL_ENVS:
+        pytest.importorskip(OPTIONAL_ENVS[env])
     cfg = make_cfg(
         "algo=es",
         f"env={env}",
