@@ -92,3 +92,23 @@ def test_a_four_leg_control_branches_from_the_state_right_before_the_leg_switch(
 
     with pytest.raises(ConfigError, match="kept no checkpoint before an env switch"):
         branch_checkpoint(control, "switch")
+
+
+def test_the_report_draws_a_trunk_and_its_branch_on_one_frames_axis(tmp_path):
+    """A branch's metrics.csv starts with its trunk's rows up to the branch frame, so
+    ``sacrl.report trunk branch`` gives two groups that share the trunk's curve up to
+    there and part after it."""
+    from sacrl.report import make_report
+
+    trunk, branch = tmp_path / "trunk", tmp_path / "three_legs"
+    train(make_cfg("env=ant"), trunk)  # 300 frames
+    train(branched_config(str(trunk), ["+env.kwargs.disabled_legs=[1]", "total_frames=600"]),
+          branch)  # fmt: skip
+    record = make_report([trunk, branch], tmp_path / "report")
+    assert len(record["groups"]) == 2
+    evals = {p: {int(r["frames"]): r["eval/return_mean"] for r in rows(p) if r["eval/return_mean"]}
+             for p in (trunk, branch)}  # fmt: skip
+    shared = sorted(f for f in evals[trunk] if f <= 300)
+    assert shared and all(evals[branch][f] == evals[trunk][f] for f in shared)
+    assert max(evals[branch]) == 600 and max(evals[trunk]) == 300
+    assert (tmp_path / "report" / "return_frames.png").stat().st_size > 0
