@@ -8,12 +8,11 @@ is drawn: no episode of frames held in memory.
 A MuJoCo env's frame is drawn by gymnasium's own offscreen viewer (its scene, camera and
 options, so ``render()`` gives the same pixels, tested) without the depth buffer ``render()``
 reads too and throws away, and with the light's shadow map at ``SHADOW_SIZE`` squared
-instead of MuJoCo's default 4096: rendering through EGL without a GPU is Mesa's llvmpipe,
-where drawing that map took about a third of a frame's time. Ant's picture then differs
-from gymnasium's default in 0.045% of its pixels, on shadow edges (41.2 dB PSNR against it),
-less than H.264 loses at imageio's default quality (39.1 dB); bench/video_speed.py measures
-both. Other envs (Drake) give ``render()``'s frames. ``MUJOCO_GL=egl`` is set here unless the
-user chose another backend.
+instead of MuJoCo's default 4096: without a GPU, EGL renders on the CPU, where drawing
+that map is a large share of a frame. The picture differs from gymnasium's default only
+on shadow edges, by less than the video codec loses; bench/video_speed.py measures both
+(its record: bench/results/video_speed_epyc.md). Other envs (Drake) give ``render()``'s
+frames. ``MUJOCO_GL=egl`` is set here unless the user chose another backend.
 """
 
 from __future__ import annotations
