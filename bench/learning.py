@@ -36,17 +36,16 @@ RUNS = [
     ("sacrl", "sac_v"),
     ("sacrl", "sac_v_rs5"),
     ("sacrl", "td3"),
-    ("sacrl", "sac_bf16"),
     ("sacrl", "sac_fpb1"),
     ("sacrl", "td3_fpb1"),
     ("sb3", "sac"),
     ("sb3", "td3"),
 ]
-# Labels that are an algo with settings (issue 8: bf16 matmuls must not cost learning).
+# Labels that are an algo with settings (sac_bf16, issue 8's bf16 row in learning.md, went
+# with algo.precision in issue 39).
 # sac_fpb1: an update after every frame, as Stable-Baselines3 does (train_freq=1), against
 # sacrl's default of 50 frames, then 50 updates (issue 3).
 VARIANTS = {
-    "sac_bf16": ["algo=sac", "algo.precision=bf16"],
     "sac_fpb1": ["algo=sac", "offpolicy.frames_per_batch=1"],
     "td3_fpb1": ["algo=td3", "offpolicy.frames_per_batch=1"],
     # Report 000's preset (+experiment=reacher_sac_v) scales rewards by 5 (alpha 1/5 in

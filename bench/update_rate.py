@@ -6,7 +6,7 @@ fresh subprocess; the table quotes the median over repeats, and the first call's
 from the steady rate. Overrides after ``--`` go to the algorithm's config.
 
     python bench/update_rate.py --envs reacher ant --algos sac sac_v td3 --repeats 3
-    python bench/update_rate.py --algos sac td3 --name update_rate_bf16 -- algo.precision=bf16
+    python bench/update_rate.py --algos td3 --name update_rate_wide -- algo.hidden_sizes=[400,300]
 """
 
 from __future__ import annotations

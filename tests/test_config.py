@@ -13,6 +13,7 @@ from sacrl.algos import SeedView
 from sacrl.app import config_dir
 from sacrl.envs import make_env
 from sacrl.errors import ConfigError
+from sacrl.resuming import read_config
 from sacrl.schema import validate
 from tests.conftest import make_cfg
 from tests.helpers import ALGOS, ENVS, LOGGERS, OPTIONAL_ENVS, config_choices
@@ -42,7 +43,7 @@ def test_an_old_run_folders_csv_logger_still_validates():
     passed = 0
     for path in old:
         try:
-            validate(OmegaConf.load(path))
+            validate(read_config(path))  # as sacrl reads a run folder's config
             passed += 1
         except ConfigError as err:
             assert "logger" not in str(err), path

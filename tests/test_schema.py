@@ -216,7 +216,7 @@ def test_a_key_at_its_old_place_names_its_new_one(tmp_path, old, new):
 
 
 @pytest.mark.parametrize("old", ["eval_overlap=true", "offpolicy.collect_overlap=true",
-                                 "algo.compile=true"])  # fmt: skip
+                                 "algo.compile=true", "algo.precision=bf16"])  # fmt: skip
 def test_a_removed_option_is_refused_in_one_line(tmp_path, old):
     out = sacrl(old, cwd=tmp_path)
     assert out.returncode == 2 and list(tmp_path.iterdir()) == []

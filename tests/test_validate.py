@@ -60,7 +60,6 @@ def test_defaults_are_valid():
         ("td3", "algo.max_val=1.5", "algo.max_val=1.5"),
         ("td3", "algo.noise_clip=-0.1", "algo.noise_clip=-0.1"),
         ("sac_v", "algo.reward_scale=0", "algo.reward_scale=0"),
-        ("sac", "algo.precision=fp16", "algo.precision='fp16'"),
     ],
 )
 def test_bad_algo_value_is_named(algo, override, named):

@@ -12,5 +12,3 @@ tau: 0.005
 alpha_init: 1.0
 learn_alpha: true    # false: fixed temperature alpha_init
 target_entropy: auto # auto = -dim(A)
-precision: fp32     # bf16: the update's hidden-layer matmuls in bfloat16 (CPUs with AVX512-BF16/AMX,
-                    # GPUs); weights, Adam and Q outputs stay fp32. See bench/results/update_rate_sac_bf16.md

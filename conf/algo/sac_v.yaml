@@ -14,4 +14,3 @@ tau: 0.005
 alpha: 1.0           # fixed temperature
 reward_scale: 1.0    # rewards x this inside the loss; r_s at alpha 1 ~ alpha 1/r_s
 actor_q: min         # min | q1: the Q in J_pi (min of both, or Q1 alone)
-precision: fp32      # bf16: the update's hidden-layer matmuls in bfloat16 (as algo=sac)

@@ -15,4 +15,3 @@ noise_clip: 0.5
 policy_delay: 2      # actor and target updates every this many critic updates
 exploration_noise: 0.1
 max_val: 1.0         # actor = max_val * tanh(x) on the action bounds; 1 spans them
-precision: fp32      # bf16: hidden-layer matmuls of the update in bfloat16 (as algo=sac)

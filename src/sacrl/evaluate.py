@@ -98,6 +98,7 @@ def load_policy(run_dir: Path, which: str = "last"):
     if not (run_dir / "config.yaml").exists():
         raise ConfigError(f"{run_dir} is not a sacrl run folder: no config.yaml there")
     cfg: DictConfig = read_config(run_dir / "config.yaml")
+    cfg.algo.pop("precision", None)  # a bf16 run of before its removal acted in fp32 too
     try:
         state = ckpt.load(ckpt.find_checkpoint(run_dir, f"{which}.pt"))
     except FileNotFoundError as err:

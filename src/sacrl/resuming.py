@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from sacrl import __version__
 from sacrl import status as run_status
 from sacrl.errors import ConfigError
+from sacrl.schema.moved import RETIRED
 from sacrl.version import check_resumable, commit
 
 RESUMES = "resumes.jsonl"
@@ -90,9 +91,23 @@ def untrusted_target(node: Any, where: str = "") -> str | None:
     return None
 
 
+def without_retired(cfg):
+    """A run folder's config (a DictConfig or, from a checkpoint, a plain dict) without the
+    removed keys that hold the value every run now has (``schema.moved.RETIRED``): a run
+    with ``algo.precision: fp32`` is a run of this sacrl. Any other value stays, for the
+    schema to refuse in one line."""
+    for dotted, value in RETIRED.items():
+        node, _, leaf = dotted.rpartition(".")
+        parent = cfg.get(node) if node else cfg
+        if isinstance(parent, dict | DictConfig) and parent.get(leaf) == value:
+            parent.pop(leaf)
+    return cfg
+
+
 def read_config(path: Path) -> DictConfig:
     """A run folder's config file, refused in one line naming the file when it is not YAML,
-    not a mapping, or names a ``_target_`` outside the trusted packages (``TRUSTED``)."""
+    not a mapping, or names a ``_target_`` outside the trusted packages (``TRUSTED``); read
+    without its retired keys (``without_retired``)."""
     try:
         cfg = OmegaConf.load(path)
     except OSError as err:
@@ -110,7 +125,7 @@ def read_config(path: Path) -> DictConfig:
             "folder's config may not run other code; if it is your own package, allow it "
             "with SACRL_TRUSTED_TARGETS=<package>"
         )
-    return cfg
+    return without_retired(cfg)
 
 
 def saved_config(run_dir: Path) -> Path:

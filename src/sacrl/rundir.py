@@ -24,7 +24,7 @@ from sacrl.errors import ConfigError, FolderInUse
 from sacrl.loggers import make_loggers
 from sacrl.metrics import MetricsFile, read_metrics
 from sacrl.progress import Progress
-from sacrl.resuming import config_changes, forbidden_change
+from sacrl.resuming import config_changes, forbidden_change, without_retired
 from sacrl.version import stamp
 
 log = logging.getLogger("sacrl")
@@ -178,7 +178,7 @@ def check_folder(run_dir: Path, cfg: DictConfig, state: dict) -> None:
     saved = state.get("folder")
     if saved is None:  # a checkpoint written before it recorded its folder
         return
-    changed = forbidden_change(config_changes(saved["config"], cfg))
+    changed = forbidden_change(config_changes(without_retired(saved["config"]), cfg))
     if changed is not None:
         key, was, now = changed
         raise ConfigError(

@@ -166,27 +166,3 @@ def test_acting_policy_samples_the_squashed_gaussian(env):
         action = policy(td.clone())["action"]
     torch.testing.assert_close(action, torch.tanh(loc + scale * eps))
     assert not torch.allclose(action, torch.tanh(loc))
-
-
-def test_bf16_update_stays_close_to_fp32_and_keeps_fp32_state(env):
-    """precision=bf16: the same losses and gradients as fp32 up to bf16 rounding of the
-    hidden layers (a few per mille); parameters, gradients and Adam moments stay fp32."""
-    torch.manual_seed(0)
-    fp32 = build_algo("sac", env, hidden_sizes=(64, 64))
-    torch.manual_seed(0)
-    bf16 = build_algo("sac", env, hidden_sizes=(64, 64), precision="bf16")
-    batch = fixed_batch(env, 64)
-    torch.manual_seed(1)
-    a = update_once(fp32, batch)
-    torch.manual_seed(1)
-    b = update_once(bf16, batch)
-    for key in ("loss_qvalue", "loss_actor"):
-        assert b[key].dtype == torch.float32
-        assert b[key].item() == pytest.approx(a[key].item(), rel=1e-2)
-    assert b["loss_qvalue"].item() != a["loss_qvalue"].item()  # bf16 did run
-    for mine, theirs in ((bf16.q, fp32.q), (bf16.actor, fp32.actor)):
-        mine, theirs = mine.flat.data, theirs.flat.data
-        assert mine.dtype == mine.grad.dtype == torch.float32
-        error = (mine.grad - theirs.grad).norm() / theirs.grad.norm()
-        assert 0 < error < 0.05
-    assert bf16.optimizer.state[bf16.q.flat.data]["exp_avg"].dtype == torch.float32

@@ -31,7 +31,7 @@ def test_training_the_flat_buffer_equals_training_the_module():
     torch.manual_seed(0)
     ref = mlp(10, 4, [32, 32], "cpu")  # Reacher's actor (MKL may differ at tinier sizes)
     torch.manual_seed(0)
-    stack = StackedMLP(1, [10, 32, 32, 4], "cpu", fp32_out=False)
+    stack = StackedMLP(1, [10, 32, 32, 4], "cpu")
     assert torch.equal(stack.flat.data, torch.cat([p.flatten() for p in ref.parameters()]))
     opt_ref = torch.optim.Adam(ref.parameters(), lr=1e-2, fused=True)
     opt_flat = torch.optim.Adam([stack.flat.data], lr=1e-2, fused=True)

@@ -195,28 +195,6 @@ def test_acting_policy_uses_the_trained_actor(env):
     assert not torch.allclose(before, after)
 
 
-def test_bf16_update_stays_close_to_fp32_and_keeps_fp32_state(env):
-    """precision=bf16: the critic and actor losses and gradients equal fp32's up to bf16
-    rounding of the hidden layers; parameters, gradients and Adam moments stay fp32."""
-    algos = {p: make(env, hidden=(64, 64), precision=p) for p in ("fp32", "bf16")}
-    batch = fixed_batch(env, 64)
-    out, grads = {}, {}
-    for precision, algo in algos.items():
-        torch.manual_seed(1)
-        out[precision] = update_once(algo, batch)  # the first update has an actor step
-        grads[precision] = (algo.q.flat.data.grad.clone(), algo.actor.flat.data.grad.clone())
-    for key in ("loss_qvalue", "loss_actor"):
-        assert out["bf16"][key].dtype == torch.float32
-        assert out["bf16"][key].item() == pytest.approx(out["fp32"][key].item(), rel=1e-2)
-    assert out["bf16"]["loss_qvalue"].item() != out["fp32"]["loss_qvalue"].item()  # bf16 ran
-    for mine, theirs in zip(grads["bf16"], grads["fp32"], strict=True):
-        assert mine.dtype == torch.float32
-        assert 0 < (mine - theirs).norm() / theirs.norm() < 0.05
-    bf16 = algos["bf16"]
-    assert bf16.q.flat.data.dtype == bf16.actor.flat.data.dtype == torch.float32
-    assert bf16.critic_optimizer.state[bf16.q.flat.data]["exp_avg"].dtype == torch.float32
-
-
 @pytest.mark.parametrize(
     "seeds, n, hidden",
     [(1, 17, (32, 32)), (1, 100, (32, 32)), (2, 256, (32, 32)), (1, 256, (400, 300))],

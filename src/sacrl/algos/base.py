@@ -38,9 +38,8 @@ class SeedAlgo:
     keys: tuple[str, ...] = ()  # what ``update`` reports, in this order
     noise_draws = 1  # N(0, I) draws of [batch, action] per update
 
-    def __init__(self, env, seeds: int, device, precision: str):
+    def __init__(self, env, seeds: int, device):
         self.seeds, self.device = int(seeds), torch.device(device)
-        self.precision = update_precision(precision, self.device)
         self.obs_dim, self.act_dim = obs_dim(env), act_dim(env)
         self.low, self.high = action_bounds(env, self.device)
         self.state_parts: dict[str, Flat] = {}
@@ -81,8 +80,7 @@ class SeedAlgo:
         """``self.losses(*tensors)``, then one backward of ``terms`` and one fused Adam step
         (``self.optimizer``) for every network of every seed, and the Polyak step of
         ``target`` towards ``online`` (one ``lerp_``): each seed's ``keys``, [K, n]."""
-        with self.precision:
-            out = self.losses(*tensors)
+        out = self.losses(*tensors)
         torch._foreach_zero_(self.grads)  # in place: the parameters' grads are views
         sum(out[term] for term in terms).sum().backward()
         adam_step(self.optimizer)
@@ -160,14 +158,6 @@ def load_adam_seed_state(opt, flats: list[Flat], k: int, lone: dict, replace: bo
             raise ValueError(f"seed {k}'s optimizer is at step {step}, its group's {dst['step']}")
         for m in MOMENTS:
             flat.load_seed_flat(dst[m], k, src[m].to(flat.data.device))
-
-
-def update_precision(precision: str, device: torch.device):
-    """The autocast an update's forward pass runs under: ``fp32`` (none) or ``bf16`` (matmuls
-    of the hidden layers in bfloat16; parameters, optimiser and outputs stay fp32)."""
-    if precision not in ("fp32", "bf16"):
-        raise ValueError(f"algo.precision={precision!r} is invalid: use fp32 or bf16")
-    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
 
 
 def unpack(batch: TensorDictBase, device) -> tuple[torch.Tensor, ...]:

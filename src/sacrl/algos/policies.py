@@ -40,7 +40,7 @@ def action_bounds(env, device) -> tuple[torch.Tensor, torch.Tensor]:
 
 def gaussian_head(out: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Split an actor's output into (loc, scale), log-std clamped as in the SAC papers."""
-    loc, log_std = out.float().chunk(2, dim=-1)  # fp32 even from a bf16 autocast
+    loc, log_std = out.chunk(2, dim=-1)
     return loc, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX).exp()
 
 

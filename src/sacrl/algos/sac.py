@@ -31,12 +31,12 @@ class SAC(SeedAlgo):
     def __init__(self, env, *, hidden_sizes: Sequence[int], lr: float, actor_lr: float | None,
                  critic_lr: float | None, alpha_lr: float | None, gamma: float, tau: float,
                  alpha_init: float, learn_alpha: bool, target_entropy: float | str,
-                 precision: str, seeds: int = 1, device="cpu"):  # fmt: skip
-        super().__init__(env, seeds, device, precision)
+                 seeds: int = 1, device="cpu"):  # fmt: skip
+        super().__init__(env, seeds, device)
         self.gamma, self.tau = gamma, tau
         o, a, hidden = self.obs_dim, self.act_dim, list(hidden_sizes)
         # a lone run saves the actor as Sequential(MLP, head)
-        self.actor = self.mlp([o, *hidden, 2 * a], prefix="0.", fp32_out=False)
+        self.actor = self.mlp([o, *hidden, 2 * a], prefix="0.")
         self.q = self.mlp([o + a, *hidden, 1], twins=2, lone="stack")
         self.q_target = self.q.target()
         log_alpha = torch.full((self.seeds,), math.log(alpha_init), device=self.device)

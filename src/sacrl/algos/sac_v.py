@@ -45,17 +45,17 @@ class SACV(SeedAlgo):
 
     def __init__(self, env, *, hidden_sizes: Sequence[int], lr: float, actor_lr: float | None,
                  critic_lr: float | None, value_lr: float | None, gamma: float, tau: float,
-                 alpha: float, reward_scale: float, actor_q: str, precision: str,
-                 seeds: int = 1, device="cpu"):  # fmt: skip
+                 alpha: float, reward_scale: float, actor_q: str, seeds: int = 1,
+                 device="cpu"):  # fmt: skip
         if actor_q not in ACTOR_Q:
             raise ValueError(f"actor_q must be one of {ACTOR_Q}, got {actor_q!r}")
-        super().__init__(env, seeds, device, precision)
+        super().__init__(env, seeds, device)
         self.gamma, self.tau, self.actor_q = gamma, tau, actor_q
         self.alpha = torch.full((self.seeds,), float(alpha), device=self.device)
         self.reward_scale = float(reward_scale)
         o, a, hidden = self.obs_dim, self.act_dim, list(hidden_sizes)
         # a lone run saves the actor as Sequential(MLP, head)
-        self.actor = self.mlp([o, *hidden, 2 * a], prefix="0.", fp32_out=False)
+        self.actor = self.mlp([o, *hidden, 2 * a], prefix="0.")
         self.q = self.mlp([o + a, *hidden, 1], twins=2, lone="stack")
         self.v = self.mlp([o, *hidden, 1])
         self.v_target = self.v.target()

@@ -107,15 +107,13 @@ class StackedMLP:
     row ``k * twins + j``. ``lone`` names seed k's tensors as a lone run saves them:
     ``"linear"`` as an ``nn.Sequential`` of Linear and ReLU (``prefix`` + ``0.weight``,
     ``0.bias``, ``2.weight``, ...), ``"stack"`` as ``weights.i`` and ``biases.i`` with the
-    twins leading. Initialised as ``nn.Linear`` is, in its order of draws. ``fp32_out``: the
-    output layer leaves a bf16 autocast (values such as Q keep fp32 resolution); without it
-    every layer runs under it, as ``nn.Linear`` layers do (an actor's)."""
+    twins leading. Initialised as ``nn.Linear`` is, in its order of draws."""
 
     def __init__(self, seeds: int, sizes: Sequence[int], device, *, twins: int = 1,
-                 lone: str = "linear", prefix: str = "", fp32_out: bool = True,
+                 lone: str = "linear", prefix: str = "",
                  grad: bool = True):  # fmt: skip
-        self.seeds, self.twins, self.fp32_out = seeds, twins, fp32_out
-        kwargs = dict(twins=twins, lone=lone, prefix=prefix, fp32_out=fp32_out)
+        self.seeds, self.twins = seeds, twins
+        kwargs = dict(twins=twins, lone=lone, prefix=prefix)
         self._args = (seeds, sizes, device, kwargs)
         n, weights, biases = seeds * twins, [], []
         for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
@@ -153,16 +151,15 @@ class StackedMLP:
         if detach:
             layers = [(w.detach(), b.detach()) for w, b in layers]
         if twin is not None or self.twins == 1:
-            return forward(layers, x, self.fp32_out, kept)
+            return forward(layers, x, kept)
         k, *rest = x.shape
         x = x.unsqueeze(1).expand(k, self.twins, *rest).reshape(k * self.twins, *rest)
-        out = forward(layers, x, self.fp32_out, kept)
+        out = forward(layers, x, kept)
         return out.view(k, self.twins, *out.shape[1:])
 
     def forward_kept(self, x: torch.Tensor, twin: int | None = None):
         """``self(x, twin=twin)`` without autograd, with each layer's input kept for
-        ``backward_by_hand``: (the output, kept). For fp32 (TD3 calls it only there): under
-        a bf16 autocast the kept inputs would be bf16, not what autograd would keep."""
+        ``backward_by_hand``: (the output, kept)."""
         kept: list[torch.Tensor] = []
         with torch.no_grad():
             return self(x, twin=twin, kept=kept), kept
@@ -225,18 +222,17 @@ def _pairs(names: list[str], lone: str) -> list[tuple[str, str]]:
     return list(zip(names[:half], names[half:], strict=True))
 
 
-def forward(layers, x: torch.Tensor, fp32_out: bool = True, kept: list | None = None):
+def forward(layers, x: torch.Tensor, kept: list | None = None):
     """The stacked forward: ``layers`` [(weight [n, out, in], bias [n, 1, out])], x [n, B, in].
 
     One member runs ``nn.Linear``'s kernel (``addmm``): a lone run's actor or V then gives a
     lone ``nn.Linear``'s numbers at every size (MKL picks other kernels for tiny batched
     matmuls), and a member's acting forward is this one too (x [1, in], or [1, B, in]).
-    Under a bf16 autocast (``precision=bf16``) the hidden layers run in bf16, the output
-    layer too unless ``fp32_out``. ``kept``: a list that gets each layer's input ([B, in]
+    ``kept``: a list that gets each layer's input ([B, in]
     with one member)."""
     if len(x) == 1:
-        return _layers(F.linear, _lone(layers), x[0], fp32_out, kept).unsqueeze(0)
-    return _layers(_batched_linear, layers, x, fp32_out, kept)
+        return _layers(F.linear, _lone(layers), x[0], kept).unsqueeze(0)
+    return _layers(_batched_linear, layers, x, kept)
 
 
 def _batched_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -250,7 +246,7 @@ def _rows_linear(x: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Ten
     return torch.baddbmm(b.view(1, 1, -1).expand(n, 1, -1), x, w.t().expand(n, -1, -1))
 
 
-def _layers(linear, layers, x: torch.Tensor, fp32_out: bool, kept: list | None = None):
+def _layers(linear, layers, x: torch.Tensor, kept: list | None = None):
     *hidden, (w_out, b_out) = layers
     for w, b in hidden:
         if kept is not None:
@@ -258,10 +254,7 @@ def _layers(linear, layers, x: torch.Tensor, fp32_out: bool, kept: list | None =
         x = torch.relu_(linear(x, w, b))  # in place: the product is not needed again
     if kept is not None:
         kept.append(x)
-    if not fp32_out or not torch.is_autocast_enabled(x.device.type):  # no context to enter
-        return linear(x, w_out, b_out)
-    with torch.autocast(x.device.type, enabled=False):
-        return linear(x.float(), w_out, b_out)
+    return linear(x, w_out, b_out)
 
 
 class Member(nn.Module):
@@ -272,11 +265,11 @@ class Member(nn.Module):
 
     def __init__(self, stack: StackedMLP, k: int):
         super().__init__()
-        self.stack, self.k, self.fp32_out = stack, k, stack.fp32_out
+        self.stack, self.k = stack, k
         self.layers = [(w.detach()[k], b.detach()[k].view(b.shape[-1])) for w, b in stack.layers]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return _layers(F.linear, self.layers, obs, self.fp32_out)
+        return _layers(F.linear, self.layers, obs)
 
     def rows(self, obs: torch.Tensor) -> torch.Tensor:
         """obs [N, in] -> [N, out], each row as its own one-row matmul (``_rows_linear``),
@@ -284,7 +277,7 @@ class Member(nn.Module):
         matmul's do: MKL blocks it otherwise), so the evaluation can step its episodes
         side by side (``sacrl.evaluation``). Not ``forward``'s numbers (a one-row
         ``F.linear`` is a matrix-vector product, summed in another order)."""
-        return _layers(_rows_linear, self.layers, obs.unsqueeze(1), self.fp32_out).squeeze(1)
+        return _layers(_rows_linear, self.layers, obs.unsqueeze(1)).squeeze(1)
 
     def __getstate__(self) -> dict:
         """Pickled (sent to the evaluation's helper process): a copy of this seed's weights as they

@@ -11,11 +11,11 @@ paper's mean-squared TD error per critic, to which Adam is invariant. The actor 
 
 Seed k's actor and target actor are member k of stacks over K, its critics and their targets
 members 2k and 2k+1 of stacks over 2K; the seeds share the step counter (they run in
-lockstep). In fp32 the critic and actor steps compute their gradients without autograd
-(``StackedMLP.backward_by_hand``: the same kernels, so the same numbers bit for bit, about
-15% off the critics' forward and backward). ``precision=bf16`` runs the forward passes under
-a bfloat16 autocast, through autograd: hidden layers in bf16; Q values, actions, weights and
-Adam in fp32. TorchRL's ``TD3Loss`` runs
+lockstep). The critic and actor steps compute their gradients without autograd
+(``StackedMLP.backward_by_hand``: the same kernels, so the same numbers bit for bit as
+``critic_loss`` and ``actor_loss`` through autograd, about 15% off the critics' forward and
+backward; ``by_hand = False`` takes autograd's path, which the tests compare). TorchRL's
+``TD3Loss`` runs
 through ``torchrl_loss.py`` (``algo=torchrl_td3``).
 """
 
@@ -40,16 +40,16 @@ class TD3(SeedAlgo):
     def __init__(self, env, *, hidden_sizes: Sequence[int], lr: float, actor_lr: float | None,
                  critic_lr: float | None, gamma: float, tau: float, policy_noise: float,
                  noise_clip: float, policy_delay: int, exploration_noise: float,
-                 max_val: float, precision: str, seeds: int = 1, device="cpu"):  # fmt: skip
+                 max_val: float, seeds: int = 1, device="cpu"):  # fmt: skip
         if int(policy_delay) < 1:
             raise ValueError(f"policy_delay must be >= 1, got {policy_delay}")
         if not 0 < max_val <= 1:
             raise ValueError(f"max_val must be in (0, 1], got {max_val}")
-        super().__init__(env, seeds, device, precision)
+        super().__init__(env, seeds, device)
         self.gamma, self.tau, self.policy_delay = gamma, tau, int(policy_delay)
         self.exploration_noise, self.max_val = exploration_noise, max_val
         o, a, hidden = self.obs_dim, self.act_dim, list(hidden_sizes)
-        self.actor = self.mlp([o, *hidden, a], fp32_out=False)
+        self.actor = self.mlp([o, *hidden, a])
         self.actor_target = self.actor.target()
         self.q = self.mlp([o + a, *hidden, 1], twins=2, lone="stack")
         self.q_target = self.q.target()
@@ -66,9 +66,8 @@ class TD3(SeedAlgo):
         self.actor_optimizer = self.adam("actor_optimizer", [(self.actor.flat, actor_lr or lr)])
         self.critic_optimizer = self.adam("critic_optimizer", [(self.q.flat, critic_lr or lr)])
         self.updates = 0  # steps taken; the actor steps when updates % policy_delay == 0
-        # fp32: the critics' and the actor's gradients without autograd (the same numbers,
-        # faster); bf16 keeps autograd under its autocast
-        self.by_hand = precision == "fp32"
+        # the critics' and the actor's gradients without autograd (the same numbers, faster)
+        self.by_hand = True
         self.last_actor_loss = torch.zeros(self.seeds, device=self.device)
 
     def policy(self, k: int):
@@ -118,8 +117,7 @@ class TD3(SeedAlgo):
         if self.by_hand:
             loss = self.critic_grads_by_hand(obs, act, reward, next_obs, terminated, noise)
         else:
-            with self.precision:
-                loss = self.critic_loss(obs, act, reward, next_obs, terminated, noise)
+            loss = self.critic_loss(obs, act, reward, next_obs, terminated, noise)
             self.q.flat.data.grad.zero_()
             loss.sum().backward()
         adam_step(self.critic_optimizer)
@@ -127,7 +125,7 @@ class TD3(SeedAlgo):
 
     def critic_grads_by_hand(self, obs, act, reward, next_obs, terminated, noise):
         """``critic_loss`` and its gradients in the critics' buffer, those of ``backward()``
-        bit for bit, the loss's own gradient 2 (Q_i - y) / B written out (fp32 only)."""
+        bit for bit, the loss's own gradient 2 (Q_i - y) / B written out."""
         y = self.td_target(reward, next_obs, terminated, noise)
         q, kept = self.q.forward_kept(torch.cat([obs, act], -1))
         err = q.squeeze(-1) - y[:, None]  # [K, 2, B]
@@ -138,8 +136,7 @@ class TD3(SeedAlgo):
         if self.by_hand:
             loss = self.actor_grads_by_hand(obs)
         else:
-            with self.precision:
-                loss = self.actor_loss(obs)
+            loss = self.actor_loss(obs)
             self.actor.flat.data.grad.zero_()
             loss.sum().backward()
         adam_step(self.actor_optimizer)

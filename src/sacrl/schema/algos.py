@@ -21,8 +21,6 @@ from sacrl.schema.base import (
     bad,
 )
 
-Precision = Literal["fp32", "bf16"]  # bf16: the update's hidden-layer matmuls in bfloat16
-
 
 class Algo(Strict):
     """What every algorithm node has: its constructor (Hydra builds it on the env)."""
@@ -43,7 +41,6 @@ class Native(Algo):
     critic_lr: Positive | None
     gamma: Fraction
     tau: Fraction
-    precision: Precision
 
 
 class SAC(Native):

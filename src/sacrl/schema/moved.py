@@ -18,8 +18,18 @@ MOVED = {
 }
 OFFPOLICY = ("init_random_frames", "frames_per_batch", "utd_ratio", "batch_size", "buffer_size")
 MOVED.update({key: f"offpolicy.{key}" for key in OFFPOLICY})
-# Options that were removed: measured, they did not pay (docs/performance.md).
-REMOVED = ("eval_overlap", "offpolicy.collect_overlap", "algo.compile")
+# Options that were removed, and why (docs/performance.md, "Measured and removed").
+DID_NOT_PAY = "measured, it did not pay on the project's hosts"
+REMOVED = {
+    "eval_overlap": DID_NOT_PAY,
+    "offpolicy.collect_overlap": DID_NOT_PAY,
+    "algo.compile": DID_NOT_PAY,
+    "algo.precision": "bf16 was faster, but SAC learned less with it on Ant "
+    "(studies/bf16_parity); every update is fp32",
+}
+# Removed keys whose value every run now has: a run folder's config.yaml that holds one
+# with that value describes a run of this sacrl, and is read without it (resuming.py).
+RETIRED = {"algo.precision": "fp32"}
 
 
 # logger=csv was removed: metrics.csv is written by every run, so that choice added nothing. A
@@ -38,10 +48,7 @@ def moved_line(key: str, value: object) -> str | None:
             return f"{key}={value} is invalid: use {MOVED[key]}= (env frames, not generations)"
         return f"{key}={value} is invalid: {key} moved; use {MOVED[key]}={value}"
     if key in REMOVED:
-        return (
-            f"{key}={value} is invalid: {key} was removed (measured, it did not pay on the "
-            "project's hosts; docs/performance.md)"
-        )
+        return f"{key}={value} is invalid: {key} was removed ({REMOVED[key]}; docs/performance.md)"
     return None
 
 
