@@ -228,8 +228,7 @@ def forward(layers, x: torch.Tensor, kept: list | None = None):
     One member runs ``nn.Linear``'s kernel (``addmm``): a lone run's actor or V then gives a
     lone ``nn.Linear``'s numbers at every size (MKL picks other kernels for tiny batched
     matmuls), and a member's acting forward is this one too (x [1, in], or [1, B, in]).
-    ``kept``: a list that gets each layer's input ([B, in]
-    with one member)."""
+    ``kept``: a list that gets each layer's input ([B, in] with one member)."""
     if len(x) == 1:
         return _layers(F.linear, _lone(layers), x[0], kept).unsqueeze(0)
     return _layers(_batched_linear, layers, x, kept)
